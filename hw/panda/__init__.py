@@ -1,0 +1,2 @@
+"""The Franka Emika Panda: datasheet limits and the Drake model description shared by the sim plant and
+the controller's kinematics."""
