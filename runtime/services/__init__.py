@@ -1,0 +1,1 @@
+"""Zenoh service plumbing: configuration, message codec, request/reply, liveliness, launching."""

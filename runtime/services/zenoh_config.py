@@ -1,0 +1,37 @@
+"""The one way to build a zenoh.Config: a peer with scouting off and only explicit endpoints.
+
+A service listens on its own endpoint; the runtime (and any client) connects to the endpoints of the
+services it uses. Nothing listens on a wildcard address and nothing is discovered by multicast, so by
+default all traffic stays on loopback; pointing an endpoint at another host moves a service there.
+"""
+from __future__ import annotations
+
+import json
+
+import zenoh
+
+from runtime.services.config import ServicesConfig
+
+# A lost service is redialled quickly so a restarted one is reachable again within a fraction of a second.
+_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}
+
+
+def _base(listen: list[str], connect: list[str]) -> zenoh.Config:
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps("peer"))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(listen))
+    config.insert_json5("connect/endpoints", json.dumps(connect))
+    config.insert_json5("connect/retry", json.dumps(_RETRY))
+    return config
+
+
+def service_config(services: ServicesConfig, service: str) -> zenoh.Config:
+    """The session of the `service` process: listens on its endpoint only."""
+    return _base(listen=[services.endpoint(service)], connect=[])
+
+
+def client_config(services: ServicesConfig, service_names: tuple[str, ...]) -> zenoh.Config:
+    """The runtime's session: dials every listed service, listens nowhere."""
+    return _base(listen=[], connect=[services.endpoint(name) for name in service_names])
