@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hw.types import ArmState, Frame, GripperCommand, JointCommand
+from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,10 @@ class Backend(ABC):
 
     @abstractmethod
     def gripper(self, arm: str, cmd: GripperCommand) -> None: ...
+
+    @abstractmethod
+    def health(self, arm: str) -> ArmHealth:
+        """Whether the arm is tracking fresh set points or holding because the commands went stale."""
 
     @abstractmethod
     def wait_tick(self) -> None:

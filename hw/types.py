@@ -27,6 +27,15 @@ class JointCommand:
 
 
 @dataclass(frozen=True)
+class ArmHealth:
+    """The backend's view of one arm's command stream. `stale`: the last joint set point is older than
+    the controller's command timeout (or none came yet), so the robot is holding the arm where it was."""
+
+    stale: bool
+    command_age_s: float  # seconds since the last `command()`; inf if none came yet
+
+
+@dataclass(frozen=True)
 class GripperCommand:
     """Move the fingers towards `width` (m), never squeezing harder than `max_force` (N)."""
 
