@@ -1,0 +1,98 @@
+"""`runtime`: the one entry point.
+
+  runtime run robot.yaml [--out DIR] [--set a.b=value ...]   one episode; writes recording.rrd + verdict.json
+  runtime check robot.yaml [--set ...]                      validate the config, start nothing
+  runtime serve perception|affordance robot.yaml            run a service (see runtime/services)
+  runtime objects build|list|show ...                       the fractured-object benchmark
+  runtime train disassembly|affordance --data DIR           train the networks
+
+Exit codes: 0 success, 1 the episode failed or errored, 2 bad configuration or usage, 130 interrupted."""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from runtime.config import ConfigError, load_config
+
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", type=Path, help="the robot/scenario YAML, e.g. robot.yaml")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a config field, e.g. --set controller.rate_hz=250 (repeatable)")
+
+
+def _load(args) -> object:
+    try:
+        return load_config(args.config, args.overrides)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_CONFIG) from None
+
+
+def cmd_check(args) -> int:
+    cfg = _load(args)
+    states = " -> ".join(cfg.task.states)
+    print(f"{args.config}: OK (backend {cfg.backend.kind}, arms {', '.join(cfg.arm_names)}, states {states})")
+    return EXIT_OK
+
+
+def _sigterm_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def cmd_run(args) -> int:
+    cfg = _load(args)
+    from runtime.episode import run_episode
+
+    out = args.out or Path(cfg.recording.out_dir)
+    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    result = run_episode(cfg, out)
+    v = result.verdict
+    print(f"{v.status}: {v.reason}" + (f" (state {v.failed_state})" if v.failed_state else ""))
+    print(f"  sim time {v.sim_time:.2f} s, wall {v.wall_time:.2f} s")
+    if result.rrd:
+        print(f"  recording: {result.rrd}   (view: rerun {result.rrd})")
+    print(f"  verdict:   {result.run_dir / 'verdict.json'}")
+    return {"succeeded": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(v.status, EXIT_FAILED)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="runtime", description="Bimanual geometric assembly runtime")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run one episode")
+    _config_args(p)
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: recording.out_dir)")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("check", help="validate a config without running")
+    _config_args(p)
+    p.set_defaults(func=cmd_check)
+    _optional_subcommands(sub)
+    return parser
+
+
+def _optional_subcommands(sub) -> None:
+    """Subcommands that live with the packages that own them."""
+    for module in ("runtime.services.cli", "objects.cli", "models.cli", "runtime.evaluate"):
+        try:
+            mod = __import__(module, fromlist=["add_subcommands"])
+        except ModuleNotFoundError as exc:
+            if exc.name and module.startswith(exc.name):
+                continue
+            raise
+        mod.add_subcommands(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,65 @@
+"""Second validation stage: sections whose schema lives with the code that owns it (a skill
+implementation's parameters). Returns the config with typed sections, plus (loc, message) problems."""
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import ValidationError
+
+from runtime.config.schema import RobotConfig
+
+Loc = tuple[str | int, ...]
+
+
+def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
+    from skills.registry import UnknownSkill, resolve
+
+    problems = _task_graph(cfg)
+    states = {}
+    for name, st in cfg.task.states.items():
+        loc: Loc = ("task", "states", name)
+        try:
+            cls = resolve(st.skill, st.impl)
+        except UnknownSkill as exc:
+            problems.append((loc + ("impl",), str(exc)))
+            continue
+        typed, errs = _validate(cls.Params, st.params, loc + ("params",))
+        problems += errs
+        if typed is not None:
+            typed = cls.check_params(typed, cfg)
+            if isinstance(typed, str):
+                problems.append((loc + ("params",), typed))
+                continue
+            states[name] = st.model_copy(update={"params": typed})
+    if problems:
+        return cfg, problems
+    task = cfg.task.model_copy(update={"states": states})
+    return cfg.model_copy(update={"task": task}), []
+
+
+def _task_graph(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    from runtime.config.schema import TERMINALS
+
+    task, problems = cfg.task, []
+    known = set(task.states) | set(TERMINALS)
+    if task.initial not in task.states:
+        problems.append((("task", "initial"), f"'{task.initial}' is not one of the states {sorted(task.states)}"))
+    for name, st in task.states.items():
+        if name in TERMINALS:
+            problems.append((("task", "states", name), f"'{name}' is reserved for the terminal states {TERMINALS}"))
+        for outcome, target in st.transitions.items():
+            if target not in known:
+                problems.append((("task", "states", name, "transitions", outcome),
+                                 f"'{target}' is neither a state nor one of the terminals {TERMINALS}"))
+    return problems
+
+
+def _validate(model: Any, data: Any, loc: Loc) -> tuple[Any, list[tuple[Loc, str]]]:
+    from runtime.config.loader import _message
+
+    if isinstance(data, model):
+        return data, []
+    try:
+        return model.model_validate(data), []
+    except ValidationError as exc:
+        return None, [(loc + tuple(e["loc"]), _message(e, model)) for e in exc.errors()]

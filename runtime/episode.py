@@ -1,0 +1,154 @@
+"""One episode: build everything from the config, run the task's state machine at the controller rate,
+and always leave a recording and a verdict, whatever happens (failure, exception, Ctrl-C)."""
+from __future__ import annotations
+
+import time
+import traceback
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from hw.registry import make_backend
+from runtime.config.schema import RobotConfig, StateConfig
+from runtime.controller import Controller
+from runtime.recorder import Recorder
+from runtime.scene_log import SceneLogger
+from runtime.task import TaskMachine, Transition
+from runtime.verdict import Verdict
+from skills.context import SkillContext
+from skills.registry import resolve
+
+HALT_S = 0.3  # after a stop, keep ticking this long so the arms come to rest under the controller
+
+
+@dataclass
+class EpisodeResult:
+    verdict: Verdict
+    run_dir: Path
+    rrd: Path | None
+
+
+def new_run_dir(out_dir: Path, seed: int) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(out_dir) / f"{stamp}-s{seed}-{uuid.uuid4().hex[:6]}"
+    run_dir.mkdir(parents=True, exist_ok=False)
+    return run_dir
+
+
+def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) -> EpisodeResult:
+    run_dir = run_dir or new_run_dir(out_dir, cfg.seed)
+    recording_id = str(uuid.uuid4())
+    rrd = run_dir / "recording.rrd" if cfg.recording.enabled else None
+    recorder = Recorder(rrd, cfg.recording.application_id, recording_id, cfg.arm_names,
+                        [c.name for c in cfg.scene.cameras])
+    wall0 = time.perf_counter()
+    status, failed_state, reason = "error", None, ""
+    backend = controller = machine = scene = None
+    try:
+        recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}", "INFO")
+        asset = load_scene_asset(cfg)
+        backend = make_backend(cfg, list(asset.pieces) if asset else None)
+        backend.start()
+        from runtime.kinematics import Kinematics
+
+        kinematics = Kinematics(cfg.arms)
+        controller = Controller(backend, cfg)
+        scene = SceneLogger(recorder, kinematics, cfg, asset)
+        ctx = SkillContext(cfg=cfg, controller=controller, kinematics=kinematics, recorder=recorder,
+                           rng=np.random.default_rng(cfg.seed), truth=backend.truth())
+        ctx.blackboard["asset"] = asset
+
+        def make_skill(name: str, st: StateConfig, attempt: int):
+            ctx.attempt = attempt
+            return resolve(st.skill, st.impl)(st.params, ctx)
+
+        def on_enter(name: str, attempt: int) -> None:
+            label = name if attempt == 0 else f"{name} (retry {attempt})"
+            recorder.log("/task/state", rr.TextLog(f"enter {label}", level=rr.TextLogLevel.INFO))
+            recorder.scalars("/task/state_index", machine.state_index if machine else 0)
+
+        def on_transition(tr: Transition) -> None:
+            level = "INFO" if tr.outcome.value == "succeeded" else "WARN"
+            recorder.event(f"{tr.state} -> {tr.target}: {tr.outcome.value}" + (f" ({tr.reason})" if tr.reason else ""),
+                           level, path="/task/transitions")
+
+        machine = TaskMachine(cfg.task, make_skill, backend.time, on_transition, on_enter)
+        loop(cfg, backend, controller, machine, recorder, scene)
+        end = machine.end
+        if end is None:
+            status, failed_state, reason = "failed", machine.current, \
+                f"episode exceeded task.max_sim_time_s = {cfg.task.max_sim_time_s:g} s"
+        elif end.succeeded:
+            status, reason = "succeeded", end.reason
+        else:
+            status, failed_state, reason = "failed", end.last_state, end.reason
+    except KeyboardInterrupt:
+        status, reason = "interrupted", "interrupted by the user (SIGINT/SIGTERM)"
+        failed_state = machine.current if machine else None
+    except Exception as exc:  # noqa: BLE001 - every error must still produce a verdict and a recording
+        status, reason = "error", f"{type(exc).__name__}: {exc}"
+        failed_state = machine.current if machine else None
+        recorder.event(traceback.format_exc(), "ERROR")
+    finally:
+        if machine is not None:
+            machine.cancel()
+        if controller is not None and status != "succeeded":
+            try:
+                halt(controller, backend, recorder, scene)
+            except Exception:  # noqa: BLE001 - a halt that fails must not hide the verdict
+                recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
+        verdict = Verdict(status=status, failed_state=failed_state, reason=reason,
+                          sim_time=backend.time() if backend else 0.0, wall_time=time.perf_counter() - wall0,
+                          steps=controller.ticks if controller else 0,
+                          transitions=[{"time": t.time, "state": t.state, "attempt": t.attempt,
+                                        "outcome": t.outcome.value, "reason": t.reason, "target": t.target}
+                                       for t in (machine.history if machine else [])],
+                          run_dir=str(run_dir), seed=cfg.seed)
+        recorder.event(f"verdict: {status}" + (f" in {failed_state}" if failed_state else "") + f": {reason}",
+                       "INFO" if status == "succeeded" else "ERROR", path="/task/verdict")
+        recorder.log("/metrics/verdict", rr.TextDocument(verdict.to_json(), media_type="text/markdown"))
+        recorder.close()
+        verdict.write(run_dir / "verdict.json")
+        if backend is not None:
+            backend.close()
+    return EpisodeResult(verdict, run_dir, rrd)
+
+
+def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
+         scene: SceneLogger) -> None:
+    machine.start()
+    t_end = backend.time() + cfg.task.max_sim_time_s
+    while machine.end is None and backend.time() < t_end:
+        recorder.set_time(controller.ticks, backend.time())
+        machine.step()
+        if machine.end is not None:
+            break
+        controller.update()
+        scene.tick(controller)
+        backend.wait_tick()
+        controller.read()
+
+
+def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger | None) -> None:
+    """Bring both arms to rest through the trajectory generator (never a jump), logging as we go."""
+    controller.halt()
+    t_stop = backend.time() + HALT_S
+    while backend.time() < t_stop:
+        recorder.set_time(controller.ticks, backend.time())
+        controller.update()
+        if scene is not None:
+            scene.tick(controller)
+        backend.wait_tick()
+        controller.read()
+
+
+def load_scene_asset(cfg: RobotConfig):
+    if cfg.scene.object is None:
+        return None
+    from objects import load_asset
+
+    return load_asset(cfg.scene.object)

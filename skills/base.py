@@ -1,0 +1,76 @@
+"""The skill interface.
+
+A skill is one phase of a task (move, pick, align, ...). The state machine builds it with its validated
+parameters and a `SkillContext`, then drives `run()`, a generator:
+
+- each `yield` hands one control tick back to the runtime (the controller advances the trajectories,
+  the backend steps, the recorder logs) and resumes the skill on the next tick;
+- `return Result(...)` ends the skill with an outcome and a reason;
+- if the state times out or the episode stops, the runtime closes the generator (`GeneratorExit` is
+  raised at the current `yield`) and then calls `abort()`.
+
+Implementations declare their parameters as a pydantic model `Params`, so `robot.yaml` is checked
+before anything moves, and may override `check_params` to cross-check them against the whole config
+(arm names, for example)."""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING, Any, ClassVar, Generator
+
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:
+    from runtime.config.schema import RobotConfig
+    from skills.context import SkillContext
+
+
+class Outcome(str, Enum):
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    TIMED_OUT = "timed_out"
+
+
+@dataclass(frozen=True)
+class Result:
+    outcome: Outcome
+    reason: str = ""
+
+    @staticmethod
+    def ok(reason: str = "") -> "Result":
+        return Result(Outcome.SUCCEEDED, reason)
+
+    @staticmethod
+    def fail(reason: str) -> "Result":
+        return Result(Outcome.FAILED, reason)
+
+
+Run = Generator[None, None, Result]
+
+
+class SkillParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Skill(ABC):
+    skill: ClassVar[str]  # the skill this implements: "move", "pick", ...
+    impl: ClassVar[str]  # the implementation's registry name: "default", "heuristic", ...
+    Params: ClassVar[type[SkillParams]] = SkillParams
+
+    def __init__(self, params: Any, ctx: "SkillContext"):
+        self.params = params
+        self.ctx = ctx
+
+    @classmethod
+    def check_params(cls, params: Any, cfg: "RobotConfig") -> Any:
+        """Return the params (possibly normalised), or a string saying what is wrong."""
+        return params
+
+    @abstractmethod
+    def run(self) -> Run:
+        """The skill's body: yield once per control tick, return a Result."""
+
+    def abort(self) -> None:
+        """Called after the generator was closed early (timeout, fault, Ctrl-C). Default: nothing; the
+        runtime itself brings the arms to rest."""

@@ -1,0 +1,102 @@
+"""What a skill may use: goals for the controller, the robot's measured state and kinematics, the
+task's shared state (`blackboard`), the recorder, and motion helpers written as generators
+(`yield from ctx.move_joints(...)`). Simulator ground truth is reachable only as `ctx.truth`, which
+is None on hardware; only oracle implementations and the verdict may touch it."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Generator
+
+import numpy as np
+
+from hw.backend import GroundTruth
+from hw.types import ArmState
+
+if TYPE_CHECKING:
+    from runtime.config.schema import RobotConfig
+    from runtime.controller import Controller
+    from runtime.kinematics import Kinematics
+    from runtime.recorder import Recorder
+
+Wait = Generator[None, None, bool]
+
+
+@dataclass
+class SkillContext:
+    cfg: "RobotConfig"
+    controller: "Controller"
+    kinematics: "Kinematics"
+    recorder: "Recorder"
+    rng: np.random.Generator
+    truth: GroundTruth | None = None
+    blackboard: dict[str, Any] = field(default_factory=dict)
+    attempt: int = 0  # 0 on the first try of a state, 1.. on its retries
+    services: Any = None  # perception / policy access, set by the runtime when configured
+
+    @property
+    def arms(self) -> tuple[str, str]:
+        return self.cfg.arm_names
+
+    def time(self) -> float:
+        return self.controller.backend.time()
+
+    def state(self, arm: str) -> ArmState:
+        return self.controller.measured[arm]
+
+    def tcp_pose(self, arm: str) -> np.ndarray:
+        return self.kinematics.tcp_pose(arm, self.state(arm).q)
+
+    def log(self, text: str, level: str = "INFO") -> None:
+        self.recorder.event(text, level)
+
+    # --- motions ---------------------------------------------------------------------------------
+    def solve_ik(self, arm: str, X_WG: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray | None:
+        c = self.cfg.controller
+        seed = self.state(arm).q if q_seed is None else q_seed
+        return self.kinematics.solve_ik(arm, X_WG, seed, c.ik_position_tol_m, np.radians(c.ik_orientation_tol_deg))
+
+    def move_joints(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3) -> Wait:
+        """Move the named arms to joint goals together; True once all have arrived within `tol` rad.
+        False at once if a goal lies outside the joint range."""
+        ok = all([self.controller.move_to(arm, q, speed) for arm, q in goals.items()])
+        if not ok:
+            return False
+        while not all(self.controller.arrived(arm, tol) for arm in goals):
+            yield
+        return True
+
+    def move_tcp(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3) -> Generator[None, None, str]:
+        """Move TCPs to world poses via IK; returns "" on arrival, else what went wrong."""
+        joint_goals = {}
+        for arm, X in goals.items():
+            q = self.solve_ik(arm, X)
+            if q is None:
+                return f"no IK solution for {arm} TCP at {np.round(X[:3, 3], 3).tolist()}"
+            joint_goals[arm] = q
+        arrived = yield from self.move_joints(joint_goals, speed, tol)
+        return "" if arrived else "joint goal outside the joint range"
+
+    def gripper(self, goals: dict[str, tuple[float, float | None]], settle_s: float = 0.1) -> Wait:
+        """Command widths (m) with force limits (N) and wait until the fingers stop (reached or blocked)."""
+        for arm, (width, force) in goals.items():
+            self.controller.set_gripper(arm, width, force)
+        start, still_since = self.time(), None
+        while True:
+            yield
+            moving = any(abs(self.state(a).gripper_speed) > 1e-3 for a in goals)
+            now = self.time()
+            if moving or now - start < 0.05:
+                still_since = None
+                continue
+            still_since = still_since if still_since is not None else now
+            if now - still_since >= settle_s:
+                return True
+
+    def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> Wait:
+        """Wait for `seconds` of robot time, or until `until()` is true (then True)."""
+        end = self.time() + seconds
+        while self.time() < end:
+            if until is not None and until():
+                return True
+            yield
+        return until is not None and until()
