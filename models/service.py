@@ -1,0 +1,117 @@
+"""The inference service: an Observation (with the imaginary shape) in, an AssemblyPlan out, made by a
+pluggable policy; and `ServicePolicy`, the client that makes the service look like any in-process
+Policy to a skill."""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+import numpy as np
+import rerun as rr
+from pydantic import BaseModel, ValidationError
+
+from perception.observation import Observation
+from runtime.services.codec import RequestError
+from runtime.services.keys import Keys
+from runtime.services.messages import PlanRequest, decode_plan, decode_plan_request, encode_plan, encode_plan_request
+from runtime.services.recording import part_colour, score_colours
+from runtime.services.rpc import Client, Handler, ServiceError
+from skills.plan import AssemblyPlan
+from skills.policy import PlanningError, Policy
+
+# Registered names; anything else is taken as a dotted path 'pkg.module:Class'.
+POLICIES = {"heuristic": "skills.policies.heuristic:HeuristicPolicy"}
+
+
+NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (PlanningError)
+
+
+class PolicyLoadError(ValueError):
+    pass
+
+
+def load_policy(name: str, params: dict[str, Any]) -> Policy:
+    """Instantiate a policy by registered name or 'pkg.module:Class'. A class with a pydantic `Params`
+    model gets `params` validated into it; a class without one takes no parameters."""
+    path = POLICIES.get(name, name)
+    module_name, _, class_name = path.partition(":")
+    if not class_name:
+        raise PolicyLoadError(f"policy {name!r}: not a registered name ({', '.join(POLICIES)}) "
+                              "and not a dotted path 'pkg.module:Class'")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as error:
+        raise PolicyLoadError(f"policy {name!r}: cannot import {path} ({error})") from None
+    if not (isinstance(cls, type) and issubclass(cls, Policy)):
+        raise PolicyLoadError(f"policy {name!r}: {path} is not a skills.policy.Policy subclass")
+    params_model = getattr(cls, "Params", None)
+    if isinstance(params_model, type) and issubclass(params_model, BaseModel):
+        try:
+            return cls(params_model.model_validate(params))
+        except ValidationError as error:
+            raise PolicyLoadError(f"policy {name!r} params: {error}") from None
+    if params:
+        raise PolicyLoadError(f"policy {name!r} takes no params, got {sorted(params)}")
+    return cls()
+
+
+class AffordanceService:
+    def __init__(self, policy: Policy, recording: rr.RecordingStream | None) -> None:
+        self._policy = policy
+        self._recording = recording
+
+    def routes(self, keys: Keys) -> dict[str, Handler]:
+        return {keys.plan: self.plan}
+
+    def plan(self, payload: bytes) -> bytes:
+        request = decode_plan_request(payload)
+        try:
+            plan = self._policy.plan(request.observation, request.arms, np.random.default_rng(request.seed))
+        except PlanningError as error:
+            raise RequestError(NO_PLAN, str(error)) from None
+        self._log(request.observation, plan)
+        return encode_plan(plan)
+
+    def _log(self, obs: Observation, plan: AssemblyPlan) -> None:
+        if self._recording is None:
+            return
+        rec = self._recording
+        rec.set_time("sim_time", duration=obs.time)
+        for part, scores in plan.affordance.items():
+            if part in obs.parts:
+                rec.log(f"affordance/maps/{part}", rr.Points3D(obs.parts[part].points, colors=score_colours(scores),
+                                                               radii=0.002))
+        for index, (arm, grasp) in enumerate(plan.grasps.items()):
+            rec.log(f"affordance/proposals/{arm}/grasp",
+                    rr.Arrows3D(origins=[grasp.X_WG[:3, 3] - 0.1 * grasp.approach], vectors=[0.1 * grasp.approach],
+                                colors=[part_colour(index)], labels=[f"{arm} -> {grasp.part}"]))
+            options = plan.candidates.get(arm, [])
+            if options:
+                rec.log(f"affordance/proposals/{arm}/candidate_x_axes",
+                        rr.Arrows3D(origins=[g.X_WG[:3, 3] for g in options],
+                                    vectors=[0.04 * g.x_axis for g in options], colors=[part_colour(index)]))
+        centre = np.mean([g.contact_point for g in plan.grasps.values()], axis=0)
+        rec.log("affordance/proposals/disassembly_dir",
+                rr.Arrows3D(origins=[centre], vectors=[0.1 * plan.disassembly_dir], labels=[plan.source]))
+        rec.log("affordance/proposals/alignment",
+                rr.Transform3D(translation=plan.alignment[:3, 3], mat3x3=plan.alignment[:3, :3]))
+
+
+class ServicePolicy(Policy):
+    """A Policy whose plans come from the inference service. The seed drawn from `rng` travels with
+    the request, so a run is as reproducible as with the policy in-process."""
+
+    name = "service"
+
+    def __init__(self, client: Client, keys: Keys, timeout_s: float) -> None:
+        self._client, self._keys, self._timeout = client, keys, timeout_s
+
+    def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
+        request = PlanRequest(observation=obs, arms=arms, seed=int(rng.integers(0, 2**63 - 1)))
+        try:
+            reply = self._client.call(self._keys.plan, encode_plan_request(request), self._timeout)
+        except ServiceError as error:
+            if error.field == NO_PLAN:
+                raise PlanningError(error.message) from None
+            raise
+        return decode_plan(reply)
