@@ -27,13 +27,18 @@ _ALIGN = 8
 ALLOWED_DTYPES = frozenset({"|b1", "|u1", "|i1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f4", "<f8"})
 
 
-class CodecError(ValueError):
-    """A payload that cannot be read or does not hold what the message needs; `field` names where."""
+class RequestError(ValueError):
+    """A request the service refuses; `field` names the part of it that is wrong. Servers turn it
+    into an error reply."""
 
     def __init__(self, field: str, problem: str) -> None:
         super().__init__(f"{field}: {problem}" if field else problem)
         self.field = field
         self.problem = problem
+
+
+class CodecError(RequestError):
+    """A payload that cannot be read or does not hold what the message needs."""
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import zenoh
 
-from runtime.services.codec import CodecError
+from runtime.services.codec import RequestError
 from runtime.services.messages import decode_error, encode_error
 
 Handler = Callable[[bytes], bytes]
@@ -30,8 +30,9 @@ class ServiceUnavailableError(ConnectionError):
 
 
 class Server:
-    """Serves `routes` (key expression -> handler on the request bytes). A handler raising CodecError
-    or anything else yields an error reply naming the problem; the server goes on serving."""
+    """Serves `routes` (key expression -> handler on the request bytes). A handler raising RequestError
+    (CodecError included) or anything else yields an error reply naming the problem; the server goes on
+    serving."""
 
     def __init__(self, session: zenoh.Session, routes: dict[str, Handler]) -> None:
         self._queryables = [session.declare_queryable(key, self._callback(key, handler), complete=True)
@@ -44,7 +45,7 @@ class Server:
                 payload = query.payload.to_bytes() if query.payload is not None else b""
                 try:
                     reply = handler(payload)
-                except CodecError as error:
+                except RequestError as error:
                     query.reply_err(encode_error(error.field, error.problem))
                     return
                 except Exception as error:  # a bad request must never take the service down

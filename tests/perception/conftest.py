@@ -1,10 +1,11 @@
-"""A tiny real Drake scene for perception tests: a box and a sphere on nothing, seen by an RgbdSensor
-rendered with VTK, with a label image. Returns a hw.types.Frame and the true geometry."""
+"""A tiny real Drake scene for perception tests: a box and a sphere, seen by an RgbdSensor rendered
+with VTK, with a label image. The `drake_scene` fixture gives the hw.types.Frame and the true geometry."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+import pytest
 from pydrake.geometry import (Box, ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, GeometryInstance,
                               MakeRenderEngineVtk, PerceptionProperties, RenderCameraCore, RenderEngineVtkParams,
                               RenderLabel, Rgba, SceneGraph, Sphere)
@@ -73,3 +74,8 @@ def render(eye=(0.6, -0.5, 0.5), target=(0.0, 0.0, 0.05)) -> Scene:
                                               info.center_x(), info.center_y()),
                   X_WC=X_WC, labels=labels, label_names={1: "piece_0", 2: "piece_1"})
     return Scene(frame, box_pose.GetAsMatrix4(), box_size, sphere_centre, sphere_radius)
+
+
+@pytest.fixture(scope="session")
+def drake_scene() -> Scene:
+    return render()
