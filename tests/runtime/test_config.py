@@ -1,0 +1,121 @@
+"""Strict config loading: every kind of bad input is one clear error naming file, line and field."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from runtime.config import ConfigError, load_config
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "robot.yaml"
+    p.write_text(text)
+    return p
+
+
+def mutate(robot_yaml: Path, tmp_path: Path, old: str, new: str) -> Path:
+    text = robot_yaml.read_text()
+    assert old in text, old
+    return write(tmp_path, text.replace(old, new, 1))
+
+
+def issue_of(path: Path, overrides=()) -> tuple[int | None, str, str]:
+    with pytest.raises(ConfigError) as err:
+        load_config(path, overrides)
+    assert len(err.value.issues) == 1, err.value
+    i = err.value.issues[0]
+    assert i.file == str(path)
+    return i.line, i.path, i.message
+
+
+def line_of(path: Path, needle: str) -> int:
+    return next(n for n, line in enumerate(path.read_text().splitlines(), 1) if needle in line)
+
+
+def test_default_config_loads(robot_yaml):
+    cfg = load_config(robot_yaml)
+    assert cfg.arm_names == ("left", "right")
+    assert cfg.task.initial in cfg.task.states
+
+
+def test_unknown_key_names_line_and_suggests(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "  rate_hz: 500", "  rate_hz: 500\n  rat_hz: 3")
+    line, path, msg = issue_of(p)
+    assert path == "controller.rat_hz" and line == line_of(p, "rat_hz: 3")
+    assert "unknown key 'rat_hz'" in msg and "rate_hz" in msg
+
+
+def test_wrong_type(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "rate_hz: 500", 'rate_hz: "fast"')
+    line, path, msg = issue_of(p)
+    assert (path, line) == ("controller.rate_hz", line_of(p, 'rate_hz: "fast"'))
+    assert "number" in msg
+
+
+def test_zero_rate(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "rate_hz: 500", "rate_hz: 0")
+    assert issue_of(p)[1] == "controller.rate_hz"
+
+
+def test_velocity_above_datasheet(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "limits: {}", "limits:\n  velocity: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 3.0]")
+    line, path, msg = issue_of(p)
+    assert path == "limits.velocity" and "joint 7" in msg and "datasheet" in msg
+
+
+def test_joint_position_outside_limits(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "q0: [0.0, -0.785, 0.0, -2.356", "q0: [0.0, -0.785, 0.0, 0.5")
+    line, path, msg = issue_of(p)
+    assert path == "arms[0].q0" and "joint 4" in msg and line == line_of(p, "0.0, 0.5")
+
+
+def test_unknown_skill_param_is_caught_before_running(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "left: {named: ready, gripper: open}", "left: {named: ready, griper: open}")
+    line, path, msg = issue_of(p)
+    assert path == "task.states.ready.params.arms.left.griper" and "gripper" in msg
+    assert line == line_of(p, "griper")
+
+
+def test_unknown_skill_impl(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "skill: move", "skill: move\n      impl: magic")
+    _, path, msg = issue_of(p)
+    assert path.endswith(".impl") and "magic" in msg
+
+
+def test_bad_transition_target(robot_yaml, tmp_path):
+    p = mutate(robot_yaml, tmp_path, "succeeded: reach,", "succeeded: reech,")
+    line, path, msg = issue_of(p)
+    assert path == "task.states.ready.transitions.succeeded" and "reech" in msg
+
+
+def test_duplicate_key_and_syntax_errors(tmp_path):
+    line, _, msg = issue_of(write(tmp_path, "seed: 1\nseed: 2\n"))
+    assert line == 2 and "duplicate key 'seed'" in msg
+    line, _, msg = issue_of(write(tmp_path, "seed: [1, 2\n"))
+    assert "YAML syntax" in msg
+
+
+def test_missing_file(tmp_path):
+    _, _, msg = issue_of(tmp_path / "nope.yaml")
+    assert "cannot read" in msg
+
+
+def test_overrides(robot_yaml):
+    cfg = load_config(robot_yaml, ["controller.rate_hz=250", "arms.1.base.xyz=[0, 0.7, 0]", "seed=7"])
+    assert cfg.controller.rate_hz == 250 and cfg.arms[1].base.xyz == [0, 0.7, 0] and cfg.seed == 7
+    line, path, msg = issue_of(robot_yaml, ["controller.rate_hz=-1"])
+    assert line is None and path == "controller.rate_hz" and "--set" in msg
+
+
+def test_cli_check_exit_codes(robot_yaml, tmp_path):
+    ok = subprocess.run([sys.executable, "-m", "runtime.cli", "check", str(robot_yaml)], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    bad = mutate(robot_yaml, tmp_path, "rate_hz: 500", "rate_hz: 0")
+    r = subprocess.run([sys.executable, "-m", "runtime.cli", "run", str(bad), "--out", str(tmp_path / "runs")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert f"{bad}:{line_of(bad, 'rate_hz: 0')}: controller.rate_hz" in r.stderr
+    assert not (tmp_path / "runs").exists(), "a bad config must start nothing"
