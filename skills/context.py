@@ -13,6 +13,8 @@ from hw.backend import GroundTruth
 from hw.types import ArmState
 
 if TYPE_CHECKING:
+    from perception.observation import Observation
+    from skills.policy import Policy
     from runtime.config.schema import RobotConfig
     from runtime.controller import Controller
     from runtime.kinematics import Kinematics
@@ -31,7 +33,7 @@ class SkillContext:
     truth: GroundTruth | None = None
     blackboard: dict[str, Any] = field(default_factory=dict)
     attempt: int = 0  # 0 on the first try of a state, 1.. on its retries
-    services: Any = None  # perception / policy access, set by the runtime when configured
+    services: Any = None  # a runtime.perception_link.Services: perception and policies, in-process or over Zenoh
 
     @property
     def arms(self) -> tuple[str, str]:
@@ -45,6 +47,17 @@ class SkillContext:
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         return self.kinematics.tcp_pose(arm, self.state(arm).q)
+
+    def observe(self, camera: str | None = None) -> "Observation":
+        """Take a camera frame and turn it into per-part clouds (in-process or through the perception
+        service, as `services.launch` says). The frame is recorded too."""
+        frame = self.controller.backend.frame(camera or self.cfg.scene.cameras[0].name)
+        self.recorder.image(frame)
+        return self.services.observe(frame)
+
+    def policy(self, name: str) -> "Policy":
+        """A planner by name ('heuristic', 'service', 'learned', or 'package.module:Class')."""
+        return self.services.policy(name)
 
     def log(self, text: str, level: str = "INFO") -> None:
         self.recorder.event(text, level)
