@@ -1,0 +1,118 @@
+"""`load_asset`: an `ObjectSpec` -> a simulation-ready `AssetRecord`, built once and then served from
+the content-addressed cache."""
+from __future__ import annotations
+
+import zlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from collections.abc import Callable
+
+import manifold3d as mf
+import numpy as np
+
+from objects import bottle_cap, loaders
+from objects.asset import AssetRecord
+from objects.cache import build_entry, cache_key, entry_dir, file_digest, is_built
+from objects.decompose import DECOMPOSE_VERSION, DecompositionSettings
+from objects.errors import ObjectError
+from objects.fracture import FRACTURE_VERSION, Fragment, FractureSettings, fracture, seam_neighbours
+from objects.shapes import SHAPE_VERSION, make_shape
+from objects.spec import ObjectSpec
+from objects.split import split_of
+from objects.store import record_from_entry, write_pieces
+
+DEFAULT_CACHE_DIR = Path(".cache/objects")
+
+
+@dataclass(frozen=True)
+class BuildPlan:
+    """Everything that decides an asset's bytes (hashed into the key) and how to make its fragments."""
+
+    asset_id: str
+    category: str
+    split: str
+    kind: str
+    source: str
+    inputs: dict
+    make_fragments: Callable[[], list[Fragment]]
+
+
+def _fracture_rng(*parts: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([*parts, 0xF2AC]))
+
+
+def _scaled(solid: mf.Manifold, scale: float) -> mf.Manifold:
+    return solid if scale == 1.0 else solid.scale((scale, scale, scale))
+
+
+def plan_build(spec: ObjectSpec, fracture_settings: FractureSettings = FractureSettings(),
+               decomposition: DecompositionSettings = DecompositionSettings()) -> BuildPlan:
+    common = {
+        "pieces": spec.pieces, "seed": spec.seed, "scale": spec.scale, "density": spec.density,
+        "fracture": [FRACTURE_VERSION, asdict(fracture_settings)],
+        "decomposition": [DECOMPOSE_VERSION, decomposition.as_dict()],
+    }
+    if spec.category is not None and spec.variant == "bottle_cap":
+        return BuildPlan(
+            asset_id=f"{spec.category}-{spec.instance:04d}-cap", category=spec.category,
+            split=split_of(spec.category, spec.instance), kind="bottle_cap", source="procedural",
+            inputs={**common, "seed": 0, "variant": "bottle_cap", "category": spec.category, "instance": spec.instance,
+                    "shape": SHAPE_VERSION, "cap": bottle_cap.CAP_VERSION},
+            make_fragments=lambda: bottle_cap.bottle_and_cap(spec.category, spec.instance, spec.scale),
+        )
+    if spec.category is not None:
+        category, instance = spec.category, spec.instance
+        return BuildPlan(
+            asset_id=f"{category}-{instance:04d}-s{spec.seed}-p{spec.pieces}", category=category,
+            split=split_of(category, instance), kind="fractured", source="procedural",
+            inputs={**common, "category": category, "instance": instance, "shape": SHAPE_VERSION},
+            make_fragments=lambda: fracture(
+                _scaled(make_shape(category, instance), spec.scale), spec.pieces,
+                _fracture_rng(zlib.crc32(category.encode()), instance, spec.seed, spec.pieces), fracture_settings),
+        )
+    if spec.file is not None:
+        path = loaders.existing_file(spec.file, "object file")
+        digest = file_digest(path)
+        return BuildPlan(
+            asset_id=f"file-{path.stem}-{digest[:8]}-s{spec.seed}-p{spec.pieces}", category=path.stem,
+            split="external", kind="fractured", source=str(path),
+            inputs={**common, "file_sha256": digest, "suffix": path.suffix.lower(), "loader": loaders.LOADER_VERSION},
+            make_fragments=lambda: fracture(
+                _scaled(loaders.load_whole_solid(path), spec.scale), spec.pieces,
+                _fracture_rng(int(digest[:8], 16), 0, spec.seed, spec.pieces), fracture_settings),
+        )
+    paths = [loaders.existing_file(p, f"piece file {i}") for i, p in enumerate(spec.piece_files or [])]
+    digests = [file_digest(p) for p in paths]
+    poses = None if spec.piece_poses is None else [np.asarray(p, dtype=float) for p in spec.piece_poses]
+    combined = cache_key({"pieces": digests})
+    return BuildPlan(
+        asset_id=f"pieces-{paths[0].parent.name or 'files'}-{combined[:8]}", category=paths[0].parent.name,
+        split="external", kind="fractured", source=", ".join(str(p) for p in paths),
+        inputs={**common, "pieces": len(paths), "seed": 0, "piece_sha256": digests, "poses": spec.piece_poses,
+                "suffixes": [p.suffix.lower() for p in paths], "loader": loaders.LOADER_VERSION},
+        make_fragments=lambda: loaders.load_piece_fragments(paths, poses, spec.scale),
+    )
+
+
+def load_asset(spec: ObjectSpec, cache_dir: Path = DEFAULT_CACHE_DIR) -> AssetRecord:
+    """Build `spec` (shape, fracture, convex decomposition, mass properties) or load it from the cache."""
+    plan = plan_build(spec)
+    key = cache_key(plan.inputs)
+    if is_built(cache_dir, key):
+        return record_from_entry(entry_dir(cache_dir, key))
+    decomposition = DecompositionSettings()
+
+    def write(directory: Path) -> dict:
+        fragments = plan.make_fragments()
+        return {
+            "id": plan.asset_id, "category": plan.category, "instance": spec.instance if spec.category else 0,
+            "seed": spec.seed, "split": plan.split, "kind": plan.kind, "source": plan.source, "cache_key": key,
+            "inputs": plan.inputs,
+            "neighbours": [[0, 1]] if plan.kind == "bottle_cap" else [list(pair) for pair in seam_neighbours(fragments)],
+            "pieces": write_pieces(directory, fragments, spec.density, decomposition),
+        }
+
+    try:
+        return record_from_entry(build_entry(cache_dir, key, write))
+    except ObjectError as error:
+        raise ObjectError(f"{plan.asset_id}: {error}") from error
