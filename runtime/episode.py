@@ -11,12 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+import yaml
 
 from hw.registry import make_backend
 from runtime.config.schema import RobotConfig, StateConfig
 from runtime.controller import Controller
 from runtime.recorder import Recorder
 from runtime.scene_log import SceneLogger
+from runtime.services_link import ServiceLost, Services
 from runtime.task import TaskMachine, Transition
 from runtime.verdict import Verdict
 from skills.context import SkillContext
@@ -41,6 +43,7 @@ def new_run_dir(out_dir: Path, seed: int) -> Path:
 
 def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) -> EpisodeResult:
     run_dir = run_dir or new_run_dir(out_dir, cfg.seed)
+    config_path = write_resolved_config(cfg, run_dir)
     recording_id = str(uuid.uuid4())
     rrd = run_dir / "recording.rrd" if cfg.recording.enabled else None
     recorder = Recorder(rrd, cfg.recording.application_id, recording_id, cfg.arm_names,
@@ -48,7 +51,9 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
     wall0 = time.perf_counter()
     status, failed_state, reason = "error", None, ""
     backend = controller = machine = scene = None
+    services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     try:
+        services.__enter__()
         recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}", "INFO")
         asset = load_scene_asset(cfg)
         backend = make_backend(cfg, list(asset.pieces) if asset else None)
@@ -59,7 +64,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
         controller = Controller(backend, cfg)
         scene = SceneLogger(recorder, kinematics, cfg, asset)
         ctx = SkillContext(cfg=cfg, controller=controller, kinematics=kinematics, recorder=recorder,
-                           rng=np.random.default_rng(cfg.seed), truth=backend.truth())
+                           rng=np.random.default_rng(cfg.seed), truth=backend.truth(), services=services)
         ctx.blackboard["asset"] = asset
 
         def make_skill(name: str, st: StateConfig, attempt: int):
@@ -77,7 +82,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
                            level, path="/task/transitions")
 
         machine = TaskMachine(cfg.task, make_skill, backend.time, on_transition, on_enter)
-        loop(cfg, backend, controller, machine, recorder, scene)
+        loop(cfg, backend, controller, machine, recorder, scene, services)
         end = machine.end
         if end is None:
             status, failed_state, reason = "failed", machine.current, \
@@ -86,6 +91,10 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
             status, reason = "succeeded", end.reason
         else:
             status, failed_state, reason = "failed", end.last_state, end.reason
+    except ServiceLost as exc:
+        status, reason = "error", str(exc)
+        failed_state = machine.current if machine else None
+        recorder.event(reason, "ERROR")
     except KeyboardInterrupt:
         status, reason = "interrupted", "interrupted by the user (SIGINT/SIGTERM)"
         failed_state = machine.current if machine else None
@@ -115,15 +124,20 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
         verdict.write(run_dir / "verdict.json")
         if backend is not None:
             backend.close()
+        services.__exit__(None, None, None)
     return EpisodeResult(verdict, run_dir, rrd)
 
 
 def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
-         scene: SceneLogger) -> None:
+         scene: SceneLogger, services: Services) -> None:
     machine.start()
     t_end = backend.time() + cfg.task.max_sim_time_s
     while machine.end is None and backend.time() < t_end:
         recorder.set_time(controller.ticks, backend.time())
+        lost = services.lost()
+        if lost:
+            raise ServiceLost(f"lost the {' and '.join(lost)} service{'s' if len(lost) > 1 else ''} "
+                              f"(liveliness token gone) at t = {backend.time():.3f} s; arms halted")
         machine.step()
         if machine.end is not None:
             break
@@ -144,6 +158,14 @@ def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger
             scene.tick(controller)
         backend.wait_tick()
         controller.read()
+
+
+def write_resolved_config(cfg: RobotConfig, run_dir: Path) -> Path:
+    """The config as run (overrides applied) beside the recording: for reproduction, and for the
+    service processes, which load it themselves."""
+    path = run_dir / "config.yaml"
+    path.write_text(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
+    return path
 
 
 def load_scene_asset(cfg: RobotConfig):

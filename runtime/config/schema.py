@@ -8,6 +8,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from hw.panda import limits as panda
+from objects.spec import ObjectSpec
+from runtime.services.config import ServicesConfig
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Vec7 = Annotated[list[float], Field(min_length=7, max_length=7)]
@@ -170,7 +172,7 @@ class SceneConfig(Strict):
     table: TableConfig = TableConfig()
     friction: Annotated[float, Field(gt=0.0, le=2.0)] = 1.0
     cameras: list[CameraConfig] = [CameraConfig()]
-    object: Any = None  # an `objects.ObjectSpec`; validated in RobotConfig once the objects package is imported
+    object: ObjectSpec | None = None  # the fractured object on the table; None = an empty table
     placement_seed: int = 0
 
     @field_validator("cameras")
@@ -191,10 +193,18 @@ class StateConfig(Strict):
 
     skill: str
     impl: str = "default"
-    params: dict[str, Any] = {}
+    params: Any = {}  # a mapping here; the skill implementation's own `Params` model after loading
     timeout_s: Annotated[float, Field(gt=0.0, le=600.0)] = 30.0
     retries: Annotated[int, Field(ge=0, le=20)] = 0
     transitions: dict[Outcome, str] = {"succeeded": "done", "failed": "fail", "timed_out": "fail"}
+
+
+    @field_validator("params")
+    @classmethod
+    def _mapping(cls, v: Any) -> Any:
+        if not isinstance(v, (dict, BaseModel)):
+            raise ValueError(f"params must be a mapping of the skill's parameters (got {type(v).__name__})")
+        return v
 
 
 class TaskConfig(Strict):
@@ -219,7 +229,7 @@ class RobotConfig(Strict):
     limits: LimitsConfig = LimitsConfig()
     scene: SceneConfig = SceneConfig()
     task: TaskConfig
-    services: Any = None  # a `runtime.services.config.ServicesConfig`, validated by the loader
+    services: ServicesConfig = ServicesConfig()
     recording: RecordingConfig = RecordingConfig()
 
     @field_validator("arms")
