@@ -5,9 +5,9 @@ The source is `pybullet_data/franka_panda/panda.urdf` from the `pybullet` wheel 
 loads offline). Before parsing, the URDF is rewritten in memory: its robot name becomes the arm's name
 (so that two copies load as model instances `left` and `right`), its placeholder inertias are replaced
 by the identified ones (`hw.panda.inertia`), its hard joint limits by the datasheet limits
-(`hw.panda.limits`), and a collision filter group keeps the arm from colliding with itself (adjacent
-convex hulls of the links overlap at the joints). The OBJ meshes of the wheel carry normals, which
-Drake's VTK renderer needs, so they are used in place.
+(`hw.panda.limits`), a collision filter group keeps the arm from colliding with itself (adjacent
+convex hulls of the links overlap at the joints), and the textured visual meshes keep their own
+materials. The meshes are read from a cleaned copy (`hw.panda.meshes`).
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex
 
 from hw.panda import limits
 from hw.panda.inertia import MASSLESS_LINKS, PANDA_INERTIA
+from hw.panda.meshes import clean_mesh_dir
 
 ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
@@ -85,6 +86,11 @@ def panda_urdf(name: str) -> str:
     for link in links.values():  # pybullet-only contact tuning; friction is set on the Drake geometry
         for contact in link.findall("contact"):
             link.remove(contact)
+        for visual in link.findall("visual"):  # a textured mesh's own material beats the URDF's flat white
+            mesh = visual.find("geometry/mesh")
+            if mesh is not None and "/visual/" in mesh.get("filename", ""):
+                for material in visual.findall("material"):
+                    visual.remove(material)
     joints = {joint.get("name"): joint for joint in root.findall("joint")}
     for i, joint_name in enumerate(ARM_JOINTS):
         joint = joints[joint_name]
@@ -105,7 +111,7 @@ def add_panda(plant: MultibodyPlant, name: str, X_WB: np.ndarray) -> ModelInstan
     its 9 joints (gains unset: the sim backend gives them PD gains), and the TCP frame (`tcp_frame`).
     The fingers are coupled (the URDF's <mimic>), which needs a SAP-family contact solver."""
     parser = Parser(plant)
-    parser.package_map().Add("meshes", str(franka_panda_dir() / "meshes"))
+    parser.package_map().Add("meshes", str(clean_mesh_dir(franka_panda_dir() / "meshes")))
     (instance,) = parser.AddModelsFromString(panda_urdf(name), "urdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance), RigidTransform(X_WB))
     for joint_name in JOINTS:

@@ -1,0 +1,234 @@
+"""The `sim` backend: a Drake MultibodyPlant with two Pandas facing each other across a table, free
+bodies for the pieces, and RGB-D cameras.
+
+How the real robot is modelled:
+- Arm: the Panda's own joint impedance loop, as Drake's implicit PD-controlled actuators (gains from
+  `cfg.controller.kp/kd`, set point from `command()`) plus gravity compensation fed forward at every
+  control tick (the real Panda compensates its own gravity; a held load is not compensated).
+- Watchdog: a set point older than `cfg.controller.command_timeout_s` is stale; the arm is then held
+  where it was when the stream stopped, and `health(arm).stale` says so.
+- Gripper: like franka's `grasp()`: the fingers travel towards the commanded width at the configured
+  speed, and the finger set point never runs further than `max_force / kp` past the measured finger
+  position, so the squeeze on a blocked finger never exceeds `max_force`.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains, RigidBody
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, FixedInputPortValue
+
+from hw.backend import Backend
+from hw.panda import limits
+from hw.panda.model import ARM_JOINTS, FINGER_JOINTS, add_panda
+from hw.sim.bodies import FreeBody, add_free_body
+from hw.sim.camera import CameraRig
+from hw.sim.scene import add_table, set_friction
+from hw.sim.truth import SimTruth, body_key
+from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
+from runtime.config.schema import RobotConfig
+
+# Finger position loop: stiff enough that a 70 N squeeze needs only 7 mm of set-point lead.
+FINGER_KP = 1.0e4  # N/m
+FINGER_KD = 20.0  # N*s/m
+
+
+class _ArmChannel:
+    """Per-arm command state: the set point the impedance loop tracks and the gripper's."""
+
+    def __init__(self, q0: np.ndarray, width0: float, force: float) -> None:
+        self.q_set = q0.copy()
+        self.dq_set = np.zeros(limits.ARM_DOF)
+        self.last_command_time = -np.inf
+        self.holding = True
+        self.finger_goal = width0 / 2
+        self.finger_target = width0 / 2
+        self.max_force = force
+
+
+class SimBackend(Backend):
+    def __init__(self, cfg: RobotConfig, pieces: list[FreeBody] | None = None) -> None:
+        self._cfg = cfg
+        self.arms = cfg.arm_names
+        self._period = 1.0 / cfg.controller.rate_hz
+        sim = cfg.backend.sim
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(_plant_config(cfg), builder)
+        self._instances, self._pieces = _populate(plant, scene_graph, cfg, pieces or [])
+        self._set_gains(plant)
+        plant.Finalize()
+        self._diagram = builder.Build()
+        self._plant = plant
+        self._simulator = Simulator(self._diagram)
+        self._simulator.set_target_realtime_rate(sim.realtime_rate)
+        self._root = self._simulator.get_mutable_context()
+        self._ctx = plant.GetMyMutableContextFromRoot(self._root)
+        # Cameras look at a twin of the plant that only renders, so that stepping never pays for keeping
+        # render engines up to date.
+        self._cameras = (
+            CameraRig(cfg.scene.cameras, lambda p, sg: _populate(p, sg, cfg, pieces or []), _plant_config(cfg))
+            if cfg.scene.cameras
+            else None
+        )
+        self._label_names = {
+            i: body_key(plant, plant.get_body(BodyIndex(i)), self._instances) for i in range(plant.num_bodies())
+        }
+        self._channels: dict[str, _ArmChannel] = {}
+        self._desired_ports: dict[str, FixedInputPortValue] = {}
+        self._ff_ports: dict[str, FixedInputPortValue] = {}
+        self._t0 = 0.0
+        self._started = False
+        self._closed = False
+
+    def _set_gains(self, plant) -> None:
+        ctrl = self._cfg.controller
+        for instance in self._instances.values():
+            for i, name in enumerate(ARM_JOINTS):
+                actuator = plant.GetJointActuatorByName(f"{name}_actuator", instance)
+                actuator.set_controller_gains(PdControllerGains(p=ctrl.kp[i], d=ctrl.kd[i]))
+            for name in FINGER_JOINTS:
+                actuator = plant.GetJointActuatorByName(f"{name}_actuator", instance)
+                actuator.set_controller_gains(PdControllerGains(p=FINGER_KP, d=FINGER_KD))
+
+    # -- lifecycle -------------------------------------------------------------------------------------
+    def start(self) -> None:
+        if self._closed:
+            raise RuntimeError("SimBackend.start(): the backend was closed")
+        plant, ctx = self._plant, self._ctx
+        force = self._cfg.controller.gripper.max_force_n
+        for arm_cfg in self._cfg.arms:
+            instance = self._instances[arm_cfg.name]
+            q0 = np.asarray(arm_cfg.q0, dtype=float)
+            w0 = arm_cfg.gripper_width0
+            plant.SetPositions(ctx, instance, np.r_[q0, w0 / 2, w0 / 2])
+            plant.SetVelocities(ctx, instance, np.zeros(9))
+            self._channels[arm_cfg.name] = _ArmChannel(q0, w0, force)
+            self._desired_ports[arm_cfg.name] = plant.get_desired_state_input_port(instance).FixValue(
+                ctx, np.zeros(18)
+            )
+            self._ff_ports[arm_cfg.name] = plant.get_actuation_input_port(instance).FixValue(ctx, np.zeros(9))
+        for name, body in self._pieces.items():
+            plant.SetFreeBodyPose(ctx, body, plant.GetDefaultFreeBodyPose(body))
+        self._update_inputs()
+        self._simulator.Initialize()
+        self._t0 = self._root.get_time()
+        self._started = True
+
+    def close(self) -> None:
+        self._closed = True
+        self._started = False
+
+    # -- reads ----------------------------------------------------------------------------------------
+    def _instance(self, arm: str):
+        if not self._started:
+            raise RuntimeError("SimBackend: call start() before reading or commanding the robot")
+        try:
+            return self._instances[arm]
+        except KeyError:
+            raise KeyError(f"unknown arm '{arm}' (the robot has {list(self.arms)})") from None
+
+    def read(self, arm: str) -> ArmState:
+        instance = self._instance(arm)
+        q = self._plant.GetPositions(self._ctx, instance)
+        v = self._plant.GetVelocities(self._ctx, instance)
+        contact = self._plant.get_generalized_contact_forces_output_port(instance).Eval(self._ctx)
+        return ArmState(
+            q=q[:7],
+            dq=v[:7],
+            gripper_width=float(q[7] + q[8]),
+            gripper_speed=float(v[7] + v[8]),
+            tau_ext=np.array(contact[:7]),
+            gripper_force=float(max(0.0, (contact[7] + contact[8]) / 2)),
+        )
+
+    def health(self, arm: str) -> ArmHealth:
+        self._instance(arm)
+        ch = self._channels[arm]
+        return ArmHealth(stale=ch.holding, command_age_s=self.time() - ch.last_command_time)
+
+    def time(self) -> float:
+        return self._root.get_time() - self._t0
+
+    # -- commands -------------------------------------------------------------------------------------
+    def command(self, arm: str, cmd: JointCommand) -> None:
+        self._instance(arm)
+        q, dq = np.asarray(cmd.q, dtype=float), np.asarray(cmd.dq, dtype=float)
+        if q.shape != (7,) or dq.shape != (7,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise ValueError(f"arm '{arm}': a joint command needs finite q and dq of shape (7,), got {q!r}, {dq!r}")
+        ch = self._channels[arm]
+        ch.q_set, ch.dq_set = q, dq
+        ch.last_command_time = self.time()
+        ch.holding = False
+
+    def gripper(self, arm: str, cmd: GripperCommand) -> None:
+        self._instance(arm)
+        if not 0.0 < cmd.max_force <= limits.GRIPPER_FORCE_MAX:
+            raise ValueError(
+                f"arm '{arm}': gripper max_force {cmd.max_force} N must be in (0, {limits.GRIPPER_FORCE_MAX}]"
+            )
+        if not 0.0 <= cmd.width <= limits.GRIPPER_WIDTH_MAX:
+            raise ValueError(f"arm '{arm}': gripper width {cmd.width} m must be in [0, {limits.GRIPPER_WIDTH_MAX}]")
+        ch = self._channels[arm]
+        ch.finger_goal = cmd.width / 2
+        ch.max_force = cmd.max_force
+
+    # -- stepping -------------------------------------------------------------------------------------
+    def _update_inputs(self) -> None:
+        plant, ctx = self._plant, self._ctx
+        now = self.time()
+        tau_g = plant.CalcGravityGeneralizedForces(ctx)
+        finger_step = self._cfg.controller.gripper.speed_mps / 2 * self._period
+        for arm, instance in self._instances.items():
+            ch = self._channels[arm]
+            q = plant.GetPositions(ctx, instance)
+            if not ch.holding and now - ch.last_command_time > self._cfg.controller.command_timeout_s:
+                ch.holding = True
+                ch.q_set, ch.dq_set = q[:7].copy(), np.zeros(7)
+            ch.finger_target += np.clip(ch.finger_goal - ch.finger_target, -finger_step, finger_step)
+            lead = ch.max_force / FINGER_KP
+            fingers = np.clip(ch.finger_target, q[7:] - lead, q[7:] + lead)
+            _write(self._desired_ports[arm], np.r_[ch.q_set, fingers, ch.dq_set, 0.0, 0.0])
+            _write(self._ff_ports[arm], -plant.GetVelocitiesFromArray(instance, tau_g))
+
+    def wait_tick(self) -> None:
+        if not self._started:
+            raise RuntimeError("SimBackend.wait_tick(): call start() first")
+        self._update_inputs()
+        self._simulator.AdvanceTo(self._root.get_time() + self._period)
+
+    # -- cameras and truth ----------------------------------------------------------------------------
+    def cameras(self) -> tuple[str, ...]:
+        return self._cameras.names if self._cameras else ()
+
+    def frame(self, camera: str) -> Frame:
+        if self._cameras is None:
+            raise KeyError(f"unknown camera '{camera}': the scene has no cameras")
+        return self._cameras.render(camera, self._plant.GetPositions(self._ctx), self.time(), self._label_names)
+
+    def truth(self) -> SimTruth:
+        return SimTruth(self._plant, self._ctx, self._instances, self._pieces)
+
+
+def _plant_config(cfg: RobotConfig) -> MultibodyPlantConfig:
+    sim = cfg.backend.sim
+    return MultibodyPlantConfig(
+        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation, contact_model="point"
+    )
+
+
+def _populate(
+    plant: MultibodyPlant, scene_graph: SceneGraph, cfg: RobotConfig, pieces: list[FreeBody]
+) -> tuple[dict[str, ModelInstanceIndex], dict[str, RigidBody]]:
+    """Everything the world holds: the two Pandas, the table and the free bodies, with friction set."""
+    instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix()) for arm in cfg.arms}
+    add_table(plant, cfg.scene.table)
+    bodies = {p.name: add_free_body(plant, p) for p in pieces}
+    set_friction(plant, scene_graph, cfg.scene.friction)
+    return instances, bodies
+
+
+def _write(port_value: FixedInputPortValue, vector: np.ndarray) -> None:
+    """Overwrite a fixed vector input in place (and tell its dependents it changed)."""
+    port_value.GetMutableData().get_mutable_value().SetFromVector(vector)

@@ -1,0 +1,125 @@
+"""RGB-D cameras of the sim: RgbdSensors on the world frame, rendered headless by VTK only when a frame
+is asked for (a colour + depth + label render costs ~80-100 ms).
+
+The sensors live in their own diagram, on a twin of the simulated plant that is never stepped: a render
+engine in the stepped diagram would have its geometry poses updated at every plant step (it cost 40 %
+of the stepping time). Before a render the twin takes the simulated plant's positions."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import (
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from typing import Callable
+
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import Context, DiagramBuilder
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+from hw.types import CameraIntrinsics, Frame
+from runtime.config.schema import CameraConfig
+
+RENDERER = "vtk"
+
+
+def add_renderer(scene_graph: SceneGraph) -> None:
+    scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
+
+
+def look_at_pose(position: list[float], look_at: list[float]) -> RigidTransform:
+    """Camera pose X_WC looking from `position` at `look_at`: +z forward, +x right, +y down (image rows),
+    with the world's +z as 'up' in the image."""
+    p = np.asarray(position, dtype=float)
+    forward = np.asarray(look_at, dtype=float) - p
+    if np.linalg.norm(forward) < 1e-9:
+        raise ValueError(f"camera position {position} and look_at {look_at} coincide")
+    z = forward / np.linalg.norm(forward)
+    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(z, up)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return RigidTransform(RotationMatrix(np.column_stack([x, y, z])), p)
+
+
+def intrinsics(cam: CameraConfig) -> CameraIntrinsics:
+    info = CameraInfo(cam.width, cam.height, np.radians(cam.fov_y_deg))
+    return CameraIntrinsics(cam.width, cam.height, info.focal_x(), info.focal_y(), info.center_x(), info.center_y())
+
+
+def add_rgbd_sensor(builder: DiagramBuilder, scene_graph: SceneGraph, cam: CameraConfig) -> RgbdSensor:
+    near, far = cam.depth_range_m
+    core = RenderCameraCore(
+        RENDERER,
+        CameraInfo(cam.width, cam.height, np.radians(cam.fov_y_deg)),
+        ClippingRange(near * 0.5, far * 1.5),
+        RigidTransform(),
+    )
+    sensor = RgbdSensor(
+        scene_graph.world_frame_id(),
+        look_at_pose(cam.position, cam.look_at),
+        ColorRenderCamera(core, False),
+        DepthRenderCamera(core, DepthRange(near, far)),
+    )
+    sensor.set_name(f"camera_{cam.name}")
+    builder.AddSystem(sensor)
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor
+
+
+class CameraRig:
+    """The cameras of `cameras` looking at a render-only twin of the plant that `populate` builds (it must
+    add the same models in the same order as the simulated plant, so that positions carry over)."""
+
+    def __init__(
+        self,
+        cameras: list[CameraConfig],
+        populate: Callable[[MultibodyPlant, SceneGraph], object],
+        plant_config: MultibodyPlantConfig,
+    ) -> None:
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+        add_renderer(scene_graph)
+        populate(plant, scene_graph)
+        plant.Finalize()
+        self._sensors = {cam.name: add_rgbd_sensor(builder, scene_graph, cam) for cam in cameras}
+        self._configs = {cam.name: cam for cam in cameras}
+        self._diagram = builder.Build()
+        self._root = self._diagram.CreateDefaultContext()
+        self._plant = plant
+        self._plant_ctx = plant.GetMyMutableContextFromRoot(self._root)
+        self.names = tuple(self._sensors)
+
+    def render(self, camera: str, q: np.ndarray, time: float, label_names: dict[int, str]) -> Frame:
+        """Render `camera` with the plant at positions `q` (the simulated plant's full position vector)."""
+        if camera not in self._sensors:
+            raise KeyError(f"unknown camera '{camera}' (the scene has {list(self._sensors)})")
+        self._plant.SetPositions(self._plant_ctx, q)
+        self._root.SetTime(time)
+        sensor = self._sensors[camera]
+        return _read_images(sensor, sensor.GetMyContextFromRoot(self._root), self._configs[camera], time, label_names)
+
+
+def _read_images(
+    sensor: RgbdSensor, context: Context, cam: CameraConfig, time: float, label_names: dict[int, str]
+) -> Frame:
+    rgba = sensor.color_image_output_port().Eval(context).data
+    depth = sensor.depth_image_32F_output_port().Eval(context).data
+    labels = sensor.label_image_output_port().Eval(context).data
+    return Frame(
+        camera=cam.name,
+        time=time,
+        rgb=np.array(rgba[:, :, :3], dtype=np.uint8),
+        depth=np.array(depth[:, :, 0], dtype=np.float32),
+        intrinsics=intrinsics(cam),
+        X_WC=look_at_pose(cam.position, cam.look_at).GetAsMatrix4(),
+        labels=np.array(labels[:, :, 0], dtype=np.int32),
+        label_names=label_names,
+    )
