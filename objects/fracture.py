@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import manifold3d as mf
 import numpy as np
+import trimesh
 from scipy.spatial import cKDTree
 
 from objects.errors import ObjectError
@@ -35,6 +36,8 @@ class Fragment:
     faces: np.ndarray  # (m, 3) int64
     seam: np.ndarray  # (m,) bool: the face lies on a fracture surface
     volume: float
+    # Convex collision parts made with the geometry (e.g. the cap's exact sleeve); None: run coacd.
+    convex_parts: tuple[trimesh.Trimesh, ...] | None = None
 
 
 def _orthonormal_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

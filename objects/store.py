@@ -32,7 +32,8 @@ def write_pieces(directory: Path, fragments: list[Fragment], density: float,
         mesh.density = density
         np.savez(directory / f"{name}.npz", vertices=fragment.vertices, faces=fragment.faces, seam=fragment.seam)
         write_obj_with_normals(mesh, directory / f"{name}.obj")
-        hulls = convex_parts(fragment.vertices, fragment.faces, decomposition)
+        hulls = (list(fragment.convex_parts) if fragment.convex_parts is not None
+                 else convex_parts(fragment.vertices, fragment.faces, decomposition))
         hull_files = []
         for j, hull in enumerate(hulls):
             hull_file = f"{name}_convex_{j}.obj"
