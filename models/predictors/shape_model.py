@@ -28,6 +28,7 @@ class ShapeBatch:
     scene_flags: torch.Tensor  # (B, M, 2) one-hot part membership
     R_gt: torch.Tensor  # (B, 3, 3) S frame -> world at alignment
     t_gt: torch.Tensor  # (B, 3) world position of S's centroid at alignment
+    Q: torch.Tensor | None = None  # (B, 3, 3) object frame -> S, where the data knows it (evaluation)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,98 @@
+"""The two training jobs: the shape model (disassembly + transformation) on a PairSet, the
+BiAffordance predictor on an episode directory, each with its validation metrics."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from models.data.affordance_data import AffordanceDataSettings, make_affordance_batch
+from models.data.episodes import EpisodeRecord, EpisodeStore
+from models.data.pairs import PairSet, SceneSettings, direction_feasible, make_shape_batch
+from models.geometry import geodesic_angle
+from models.predictors.affordance import AffordanceConfig, BiAffordance
+from models.predictors.shape_model import ShapeModel, ShapeModelConfig
+from models.train import TrainConfig, Trainer
+
+
+def split_pairs(pairs: PairSet, val_fraction: float, seed: int) -> tuple[PairSet, PairSet]:
+    order = np.random.default_rng(seed).permutation(len(pairs))
+    n_val = max(1, int(round(val_fraction * len(pairs)))) if len(pairs) > 1 else 0
+    return pairs.subset(np.sort(order[n_val:])), pairs.subset(np.sort(order[:n_val]) if n_val else order)
+
+
+@torch.no_grad()
+def evaluate_shape_model(model: ShapeModel, pairs: PairSet, settings: SceneSettings, seed: int = 12345,
+                         rotations: int = 2) -> dict[str, float]:
+    """On each pair under `rotations` random poses: the fraction of predicted disassembly directions
+    that are feasible, the rotation error (deg) and the translation error (m) of M against the
+    geometric target."""
+    model.eval()
+    g = torch.Generator().manual_seed(seed)
+    feasible, rot, trans = [], [], []
+    for _ in range(rotations):
+        index = np.arange(len(pairs))
+        batch = make_shape_batch(pairs, index, settings, g)
+        pred = model.predict(batch.part1, batch.part2, batch.scene, batch.scene_flags)
+        for b, i in enumerate(index):  # back to the object frame: S = Q x
+            d_obj = batch.Q[b].double().numpy().T @ pred.direction[b].double().numpy()
+            feasible.append(direction_feasible(pairs, int(i), d_obj))
+        rot.append(torch.rad2deg(geodesic_angle(pred.transformation.R, batch.R_gt)))
+        trans.append((pred.transformation.t - batch.t_gt).norm(dim=-1))
+    return {"feasible_fraction": float(np.mean(feasible)), "rot_err_deg": float(torch.cat(rot).mean()),
+            "trans_err_m": float(torch.cat(trans).mean())}
+
+
+def shape_trainer(pairs: PairSet, out_dir: Path, config: TrainConfig, model_config: ShapeModelConfig = ShapeModelConfig(),
+                  scene: SceneSettings = SceneSettings(), val_fraction: float = 0.2) -> Trainer:
+    train, val = split_pairs(pairs, val_fraction, config.seed)
+    torch.manual_seed(config.seed)
+    model = ShapeModel(model_config)
+    scene = SceneSettings(**{**scene.as_dict(), "points_per_part": model_config.disassembly.points_per_part,
+                             "scene_points": model_config.scene_points})
+
+    def make_batch(step: int, g: torch.Generator, rng: np.random.Generator):
+        return make_shape_batch(train, rng.integers(len(train), size=config.batch_size), scene, g)
+
+    return Trainer("shape_model", model, model_config, make_batch, lambda m: evaluate_shape_model(m, val, scene),
+                   {"hash": pairs.digest(), "pairs": len(pairs), "train": list(train.names), "val": list(val.names),
+                    "scene": scene.as_dict()}, config, Path(out_dir))
+
+
+@torch.no_grad()
+def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], settings: AffordanceDataSettings,
+                        seed: int = 12345) -> dict[str, float]:
+    """Critic 2 accuracy on the outcome and the actors' geodesic error (deg) on successful episodes."""
+    model.eval()
+    if not records:
+        return {}
+    batch = make_affordance_batch(records, settings, np.random.default_rng(seed))
+    ctx = model.encode(batch.scene, batch.scene_flags, batch.target, batch.target_flags, batch.direction)
+    g1 = model.g1_feature(ctx, batch.p1, batch.r1)
+    c2 = model.cond2(ctx, batch.p2, g1)
+    acc = ((model.critic(2, c2, batch.r2) > 0.5).float() == batch.success).float().mean()
+    return {"critic2_accuracy": float(acc), "episodes": float(len(records))}
+
+
+def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
+                       model_config: AffordanceConfig = AffordanceConfig(),
+                       data: AffordanceDataSettings = AffordanceDataSettings(), val_fraction: float = 0.2) -> Trainer:
+    records = list(store.records())
+    if not records:
+        raise ValueError(f"{store.root}: no episodes to train on")
+    order = np.random.default_rng(config.seed).permutation(len(records))
+    n_val = int(round(val_fraction * len(records))) if len(records) > 4 else 0
+    val = [records[i] for i in order[:n_val]]
+    train = [records[i] for i in order[n_val:]]
+    torch.manual_seed(config.seed)
+    model = BiAffordance(model_config)
+
+    def make_batch(step: int, g: torch.Generator, rng: np.random.Generator):
+        return make_affordance_batch([train[i] for i in rng.integers(len(train), size=config.batch_size)], data, rng)
+
+    return Trainer("affordance", model, model_config, make_batch, lambda m: evaluate_affordance(m, val, data),
+                   {"hash": store.digest(), "episodes": len(records), "train": len(train), "val": len(val),
+                    "source": str(store.root), "settings": {"scene_points": data.scene_points,
+                                                            "target_points": data.target_points}},
+                   config, Path(out_dir))
