@@ -98,16 +98,21 @@ def client_session(services_yaml) -> Iterator[ClientSide]:
 
 @pytest.fixture
 def flat_frame():
-    """A synthetic two-part frame (two flat patches facing the camera) perception takes ~0.1 s on."""
+    """A synthetic two-part frame perception takes ~0.1 s on: a camera 1 m up looking straight down
+    at two patches, each rising 4 cm across its rows, from heights 0.2 m (piece_0) and 0.3 m
+    (piece_1)."""
     import numpy as np
 
     from hw.types import CameraIntrinsics, Frame
 
     h, w = 480, 640
+    looking_down = np.diag([1.0, -1.0, -1.0, 1.0])
+    looking_down[2, 3] = 1.0
     depth = np.full((h, w), np.inf, np.float32)
     labels = np.zeros((h, w), np.int32)
-    depth[100:300, 80:280], labels[100:300, 80:280] = 0.8, 1
-    depth[150:350, 360:560], labels[150:350, 360:560] = 0.7, 2
+    ramp = 0.0002 * np.arange(200, dtype=np.float32)[:, None]
+    depth[100:300, 80:280], labels[100:300, 80:280] = 0.8 - ramp, 1
+    depth[150:350, 360:560], labels[150:350, 360:560] = 0.7 - ramp, 2
     return Frame(camera="flat", time=2.0, rgb=np.zeros((h, w, 3), np.uint8), depth=depth,
-                 intrinsics=CameraIntrinsics(w, h, 600.0, 600.0, w / 2, h / 2), X_WC=np.eye(4), labels=labels,
+                 intrinsics=CameraIntrinsics(w, h, 600.0, 600.0, w / 2, h / 2), X_WC=looking_down, labels=labels,
                  label_names={1: "piece_0", 2: "piece_1"})

@@ -91,8 +91,10 @@ def test_a_slow_reply_is_a_timeout_not_a_hang(services_yaml, children, client_se
     assert time.monotonic() - started < 1.0
     obs = PerceptionClient(client, keys, 5.0).observe(flat_frame)  # and it still serves
     assert obs.parts["piece_0"].points.shape == (2048, 3)
-    np.testing.assert_allclose(obs.parts["piece_0"].points[:, 2], 0.8, atol=1e-6)
-    np.testing.assert_allclose(obs.parts["piece_1"].normals, np.tile([0, 0, -1.0], (2048, 1)), atol=1e-6)
+    heights = obs.parts["piece_0"].points[:, 2]
+    assert 0.2 - 1e-6 <= heights.min() and heights.max() <= 0.24 + 1e-6
+    normals = obs.parts["piece_1"].normals  # a gently curved ramp facing up towards the camera
+    assert normals[:, 2].min() > 0.97 and np.abs(normals[:, 0]).max() < 1e-3
 
 
 def test_a_bad_frame_names_the_field(services_yaml, children, client_session, flat_frame):
