@@ -1,0 +1,129 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from perception.observation import Observation, PartCloud
+from skills.policies.heuristic import HeuristicParams, HeuristicPolicy
+from skills.policy import PlanningError
+
+ARMS = ("left", "right")
+
+
+def ball_cap(centre, n=600, seed=0, below=-0.3) -> PartCloud:
+    """Points on a 4 cm ball down to normal z = `below` (what a camera above sees of a lying part)."""
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(4 * n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = normals[normals[:, 2] > below][:n]
+    return PartCloud(points=0.04 * normals + centre, normals=normals)
+
+
+def observation(imaginary: bool, separation=(0.0, 0.0, 1.0)) -> Observation:
+    parts = {"piece_0": ball_cap([0.5, -0.15, 0.04], seed=1), "piece_1": ball_cap([0.5, 0.15, 0.04], seed=2)}
+    shape = {}
+    if imaginary:  # the assembled object: two halves of a ball, split across `separation`
+        d = np.asarray(separation, float) / np.linalg.norm(separation)
+        pts = np.random.default_rng(5).normal(size=(2000, 3))
+        pts = 0.05 * pts / np.linalg.norm(pts, axis=1, keepdims=True)
+        shape = {"piece_0": pts[pts @ d < 0], "piece_1": pts[pts @ d >= 0]}
+    return Observation(parts=parts, scene=np.concatenate([p.points for p in parts.values()]), time=0.0,
+                       imaginary=shape)
+
+
+def test_grasps_follow_the_heuristic():
+    policy = HeuristicPolicy()
+    obs = observation(imaginary=True)
+    for seed in range(30):
+        plan = policy.plan(obs, ARMS, np.random.default_rng(seed))
+        assert plan.source == "heuristic"
+        for arm, part in zip(ARMS, ("piece_0", "piece_1")):
+            grasp = plan.grasps[arm]
+            assert grasp.part == part
+            rotation = grasp.X_WG[:3, :3]
+            np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-9)
+            assert np.linalg.det(rotation) == pytest.approx(1.0)
+            assert grasp.approach[2] <= 1e-12, "approached from below"
+            cloud = obs.parts[part]
+            index = np.flatnonzero(np.all(cloud.points == grasp.contact_point, axis=1))
+            assert len(index) == 1, "the contact is an observed point"
+            inward = -cloud.normals[index[0]]
+            tilt = np.degrees(np.arccos(np.clip(inward @ grasp.approach, -1, 1)))
+            assert tilt <= 33.0 + 1e-9
+            np.testing.assert_allclose(grasp.X_WG[:3, 3], grasp.contact_point + 0.01 * grasp.approach)
+            # 6 candidates: the same approach, x-axis turned by 60 deg steps.
+            options = plan.candidates[arm]
+            assert len(options) == 6 and options[0] is grasp
+            for k, option in enumerate(options):
+                np.testing.assert_allclose(option.approach, grasp.approach, atol=1e-12)
+                cos = np.clip(option.x_axis @ grasp.x_axis, -1, 1)
+                assert np.degrees(np.arccos(cos)) == pytest.approx(min(60 * k, 360 - 60 * k), abs=1e-4)
+
+
+def test_tilts_are_spread_like_min_30_abs_normal_25():
+    policy = HeuristicPolicy()
+    obs = observation(imaginary=False)
+    tilts = []
+    for seed in range(300):
+        grasp = policy.plan(obs, ARMS, np.random.default_rng(seed)).grasps["left"]
+        cloud = obs.parts["piece_0"]
+        inward = -cloud.normals[np.flatnonzero(np.all(cloud.points == grasp.contact_point, axis=1))[0]]
+        tilts.append(np.degrees(np.arccos(np.clip(inward @ grasp.approach, -1, 1))))
+    tilts = np.array(tilts)
+    assert tilts.max() <= 33.0 + 1e-9 and np.median(tilts) == pytest.approx(17, abs=4)
+
+
+def test_same_rng_same_plan_and_different_rng_different_plan():
+    policy, obs = HeuristicPolicy(), observation(imaginary=True)
+    a, b = (policy.plan(obs, ARMS, np.random.default_rng(7)) for _ in range(2))
+    np.testing.assert_array_equal(a.grasps["left"].X_WG, b.grasps["left"].X_WG)
+    np.testing.assert_array_equal(a.alignment, b.alignment)
+    c = policy.plan(obs, ARMS, np.random.default_rng(8))
+    assert not np.allclose(a.grasps["left"].X_WG, c.grasps["left"].X_WG)
+
+
+@pytest.mark.parametrize("separation", [(1.0, 0.2, 0.1), (0.3, -1.0, 0.2), (0.0, 0.0, 1.0)])
+def test_alignment_turns_the_separation_onto_the_line_between_the_robots(separation):
+    policy, obs = HeuristicPolicy(), observation(imaginary=True, separation=separation)
+    for seed in range(10):
+        plan = policy.plan(obs, ARMS, np.random.default_rng(seed))
+        M = plan.alignment
+        np.testing.assert_allclose(M[:3, :3].T @ M[:3, :3], np.eye(3), atol=1e-9)
+        # Part 2 (right arm's) lies at +y of part 1 on the table, so it must end up on the +y side.
+        assert plan.disassembly_dir[1] > 0.8
+        moved = {n: (M[:3, :3] @ pts.T).T + M[:3, 3] for n, pts in obs.imaginary.items()}
+        centre = np.concatenate(list(moved.values())).mean(axis=0)
+        midpoint = (obs.parts["piece_0"].points.mean(axis=0) + obs.parts["piece_1"].points.mean(axis=0)) / 2
+        np.testing.assert_allclose(centre, midpoint + [0, 0, 0.3], atol=1e-9)  # lifted lift_m above the parts
+        direction = moved["piece_1"].mean(axis=0) - moved["piece_0"].mean(axis=0)
+        np.testing.assert_allclose(direction / np.linalg.norm(direction), plan.disassembly_dir, atol=1e-9)
+
+
+def test_without_an_imaginary_shape_the_direction_comes_from_the_observed_parts():
+    plan = HeuristicPolicy().plan(observation(imaginary=False), ARMS, np.random.default_rng(0))
+    assert plan.disassembly_dir[1] > 0.8
+    assert set(plan.affordance) == {"piece_0", "piece_1"}
+    assert plan.affordance["piece_0"].shape == (600,) and 0 < plan.affordance["piece_0"].mean() < 1
+
+
+def test_no_plan_when_nothing_can_be_grasped_from_above_or_one_part_is_missing():
+    underside = ball_cap([0.5, 0.0, 0.1], below=-1.0)
+    bottom = PartCloud(points=underside.points[underside.normals[:, 2] < -0.9],
+                       normals=underside.normals[underside.normals[:, 2] < -0.9])
+    obs = Observation(parts={"piece_0": bottom, "piece_1": ball_cap([0.5, 0.2, 0.04])}, scene=np.zeros((0, 3)),
+                      time=0.0)
+    with pytest.raises(PlanningError, match="piece_0.*approaching from below"):
+        HeuristicPolicy().plan(obs, ARMS, np.random.default_rng(0))
+    with pytest.raises(PlanningError, match="need two observed parts"):
+        HeuristicPolicy().plan(Observation(parts={"piece_1": bottom}, scene=np.zeros((0, 3)), time=0.0), ARMS,
+                               np.random.default_rng(0))
+
+
+def test_params_are_validated():
+    with pytest.raises(ValidationError, match="approach_max_deg"):
+        HeuristicParams(approach_max_deg=120)
+    with pytest.raises(ValidationError, match="lift"):
+        HeuristicParams.model_validate({"lift": 0.3})
+    assert HeuristicPolicy(HeuristicParams(n_candidates=3)).plan(
+        observation(True), ARMS, np.random.default_rng(0)).candidates["left"].__len__() == 3
