@@ -13,8 +13,12 @@ How the real robot is modelled:
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any, Union
+
 import numpy as np
 from pydrake.geometry import SceneGraph
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains, RigidBody
 from pydrake.systems.analysis import Simulator
@@ -30,6 +34,10 @@ from hw.sim.truth import SimTruth, body_key
 from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
 from runtime.config.schema import RobotConfig
 
+Piece = Union[FreeBody, Any]  # Any: an objects.PieceAsset (name, visual/collision OBJs, mass properties)
+
+# Where a robot's piece starts: this far from its base towards the table centre (under its ready TCP).
+SIDE_REACH_M = 0.35
 # Finger position loop: stiff enough that a 70 N squeeze needs only 7 mm of set-point lead.
 FINGER_KP = 1.0e4  # N/m
 FINGER_KD = 20.0  # N*s/m
@@ -49,14 +57,17 @@ class _ArmChannel:
 
 
 class SimBackend(Backend):
-    def __init__(self, cfg: RobotConfig, pieces: list[FreeBody] | None = None) -> None:
+    def __init__(self, cfg: RobotConfig, pieces: list[Piece] | None = None) -> None:
+        """`pieces`: the free bodies of the scene, either `objects.PieceAsset`s (placed one on each robot's
+        side) or `FreeBody`s (placed where they say)."""
         self._cfg = cfg
         self.arms = cfg.arm_names
         self._period = 1.0 / cfg.controller.rate_hz
         sim = cfg.backend.sim
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(_plant_config(cfg), builder)
-        self._instances, self._pieces = _populate(plant, scene_graph, cfg, pieces or [])
+        placed = _place(cfg, list(pieces or []))
+        self._instances, self._pieces = _populate(plant, scene_graph, cfg, placed)
         self._set_gains(plant)
         plant.Finalize()
         self._diagram = builder.Build()
@@ -68,7 +79,7 @@ class SimBackend(Backend):
         # Cameras look at a twin of the plant that only renders, so that stepping never pays for keeping
         # render engines up to date.
         self._cameras = (
-            CameraRig(cfg.scene.cameras, lambda p, sg: _populate(p, sg, cfg, pieces or []), _plant_config(cfg))
+            CameraRig(cfg.scene.cameras, lambda p, sg: _populate(p, sg, cfg, placed), _plant_config(cfg))
             if cfg.scene.cameras
             else None
         )
@@ -109,8 +120,6 @@ class SimBackend(Backend):
                 ctx, np.zeros(18)
             )
             self._ff_ports[arm_cfg.name] = plant.get_actuation_input_port(instance).FixValue(ctx, np.zeros(9))
-        for name, body in self._pieces.items():
-            plant.SetFreeBodyPose(ctx, body, plant.GetDefaultFreeBodyPose(body))
         self._update_inputs()
         self._simulator.Initialize()
         self._t0 = self._root.get_time()
@@ -219,14 +228,61 @@ def _plant_config(cfg: RobotConfig) -> MultibodyPlantConfig:
 
 
 def _populate(
-    plant: MultibodyPlant, scene_graph: SceneGraph, cfg: RobotConfig, pieces: list[FreeBody]
+    plant: MultibodyPlant, scene_graph: SceneGraph, cfg: RobotConfig, placed: list[tuple[Piece, np.ndarray]]
 ) -> tuple[dict[str, ModelInstanceIndex], dict[str, RigidBody]]:
     """Everything the world holds: the two Pandas, the table and the free bodies, with friction set."""
     instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix()) for arm in cfg.arms}
     add_table(plant, cfg.scene.table)
-    bodies = {p.name: add_free_body(plant, p) for p in pieces}
+    bodies = {}
+    for piece, X_WB in placed:
+        if isinstance(piece, FreeBody):
+            bodies[piece.name] = add_free_body(plant, piece)
+        else:
+            from objects.drake import add_piece
+
+            bodies[piece.name] = add_piece(plant, piece, piece.name, friction=cfg.scene.friction)
+            plant.SetDefaultFloatingBaseBodyPose(bodies[piece.name], RigidTransform(X_WB))
     set_friction(plant, scene_graph, cfg.scene.friction)
     return instances, bodies
+
+
+def piece_sides(cfg: RobotConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Per arm, the table point in front of it where its piece starts: `SIDE_REACH_M` from the base
+    towards the table's centre."""
+    centre = np.asarray(cfg.scene.table.center_xy, dtype=float)
+    sides = []
+    for arm in cfg.arms:
+        base = np.asarray(arm.base.xyz[:2], dtype=float)
+        towards = centre - base
+        distance = np.linalg.norm(towards)
+        sides.append(base + (towards / distance * SIDE_REACH_M if distance > 1e-9 else 0.0))
+    return sides[0], sides[1]
+
+
+def _place(cfg: RobotConfig, pieces: list[Piece]) -> list[tuple[Piece, np.ndarray]]:
+    """Start poses: a `FreeBody` brings its own; object pieces are put one on each robot's side by
+    `objects.placement.initial_poses`, drawn from the episode seed and `scene.placement_seed`."""
+    names = [p.name for p in pieces]
+    if len(set(names)) != len(names):
+        raise ValueError(f"piece names must be unique (got {names})")
+    assets = [p for p in pieces if not isinstance(p, FreeBody)]
+    poses: dict[str, np.ndarray] = {}
+    if assets:
+        from objects.placement import initial_poses
+
+        rng = np.random.default_rng([cfg.seed, cfg.scene.placement_seed])
+        drawn = initial_poses(
+            _PieceSet(tuple(assets)), rng, table_top_z=cfg.scene.table.top_z, sides=piece_sides(cfg)
+        )
+        poses = {p.name: X for p, X in zip(assets, drawn)}
+    return [(p, p.X_WB if isinstance(p, FreeBody) else poses[p.name]) for p in pieces]
+
+
+@dataclass(frozen=True)
+class _PieceSet:
+    """What `initial_poses` reads of an asset: its pieces."""
+
+    pieces: tuple
 
 
 def _write(port_value: FixedInputPortValue, vector: np.ndarray) -> None:

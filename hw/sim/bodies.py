@@ -65,5 +65,5 @@ def add_free_body(plant: MultibodyPlant, body: FreeBody) -> RigidBody:
         shape = convex_shape(hull, f"{body.name}_{i}.obj")
         plant.RegisterCollisionGeometry(rigid, RigidTransform(), shape, f"{body.name}_collision_{i}", CoulombFriction(0.5, 0.5))
         plant.RegisterVisualGeometry(rigid, RigidTransform(), shape, f"{body.name}_visual_{i}", np.array(body.rgba))
-    plant.SetDefaultFreeBodyPose(rigid, RigidTransform(body.X_WB))
+    plant.SetDefaultFloatingBaseBodyPose(rigid, RigidTransform(body.X_WB))
     return rigid
