@@ -93,6 +93,20 @@ def build_hierarchy(xyz: torch.Tensor, config: SamplingConfig) -> Hierarchy:
     return Hierarchy(xyz, tuple(levels))
 
 
+def split_hierarchy(h: Hierarchy) -> list[Hierarchy]:
+    """One Hierarchy per batch element."""
+    return [Hierarchy(h.xyz[i:i + 1], tuple(Level(lv.xyz[i:i + 1], lv.groups[i:i + 1]) for lv in h.levels))
+            for i in range(h.xyz.shape[0])]
+
+
+def transform_hierarchy(h: Hierarchy, R: torch.Tensor, t: torch.Tensor) -> Hierarchy:
+    """The hierarchy of the rigidly moved cloud `xyz @ R.T + t`: FPS and ball query depend on distances
+    only, so the indices stay and only the coordinates move. R (B, 3, 3), t (B, 3)."""
+    def move(x: torch.Tensor) -> torch.Tensor:
+        return x @ R.transpose(-1, -2) + t.unsqueeze(1)
+    return Hierarchy(move(h.xyz), tuple(Level(move(lv.xyz), lv.groups) for lv in h.levels))
+
+
 def shared_mlp(widths: list[int]) -> nn.Sequential:
     layers: list[nn.Module] = []
     for a, b in zip(widths[:-1], widths[1:]):

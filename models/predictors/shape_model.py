@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
-from models.encoders.pointnet2 import build_hierarchy
+from models.encoders.pointnet2 import Hierarchy, build_hierarchy
 from models.predictors.disassembly import DisassemblyConfig, DisassemblyPredictor, ShapeFeatures
 from models.predictors.transformation import Transformation, TransformationConfig, TransformationPredictor
 
@@ -65,10 +65,14 @@ class ShapeModel(nn.Module):
 
     @torch.no_grad()
     def predict(self, part1: torch.Tensor, part2: torch.Tensor, scene: torch.Tensor,
-                scene_flags: torch.Tensor) -> ShapePrediction:
+                scene_flags: torch.Tensor, scene_hierarchy: Hierarchy | None = None) -> ShapePrediction:
+        """`scene_hierarchy`, if given, must be built on `scene` minus its centroid."""
         feats = self.disassembly.shape(part1, part2)
         direction = self.disassembly.predict(feats)
-        hierarchy, centroid = self._scene(scene)
+        if scene_hierarchy is None:
+            hierarchy, centroid = self._scene(scene)
+        else:
+            hierarchy, centroid = scene_hierarchy, scene.mean(1)
         cond = self.transformation.condition(feats, hierarchy, scene_flags, direction)
         tf = self.transformation.predict(feats, cond, centroid)
         return ShapePrediction(direction, tf, tf.matrix(feats.centroid), feats)

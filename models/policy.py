@@ -1,0 +1,138 @@
+"""The learned policy: the trained shape model (disassembly direction + alignment transformation) and
+BiAffordance predictor behind `skills.policy.Policy`, turning an Observation into an AssemblyPlan.
+
+Per plan: the imaginary shape and the observed clouds are resampled to the networks' sizes; the
+disassembly direction and M are decoded with z = 0 (the reference's inference); M1/M2 sample as the
+reference does (points from the top fraction of the affordance map, actor samples there, one action
+from the top fraction of the critic's scores). The PointNet++ sampling of the observed scene and of
+the target S' is computed once, in one batched pass: S' is a rigid motion of the imaginary shape,
+and farthest-point sampling and ball queries depend on distances only."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from models.checkpoint import load_state, load_weights, read_manifest
+from models.config_io import from_dict
+from models.encoders.pointnet2 import build_hierarchy, split_hierarchy, transform_hierarchy
+from models.geometry import gripper_rotation
+from models.predictors.affordance import AffordanceConfig, BiAffordance
+from models.predictors.shape_model import ShapeModel, ShapeModelConfig
+from perception.observation import Observation
+from skills.plan import AssemblyPlan, GraspPose
+from skills.policy import Policy, PlanningError
+
+
+def load_shape_model(directory: Path) -> ShapeModel:
+    manifest = read_manifest(directory, "shape_model", ShapeModel.architecture)
+    model = ShapeModel(from_dict(ShapeModelConfig, manifest["config"], f"{directory}/shape_model.json:config"))
+    load_weights(model, load_state(directory, "shape_model")["model"], f"{directory}/shape_model.pt")
+    return model.eval()
+
+
+def load_affordance(directory: Path) -> BiAffordance:
+    manifest = read_manifest(directory, "affordance", BiAffordance.architecture)
+    model = BiAffordance(from_dict(AffordanceConfig, manifest["config"], f"{directory}/affordance.json:config"))
+    load_weights(model, load_state(directory, "affordance")["model"], f"{directory}/affordance.pt")
+    return model.eval()
+
+
+def _resample(points: np.ndarray, n: int, g: torch.Generator) -> torch.Tensor:
+    p = torch.as_tensor(np.asarray(points), dtype=torch.float32)
+    if p.shape[0] >= n:
+        return p[torch.randperm(p.shape[0], generator=g)[:n]]
+    return p[torch.randint(p.shape[0], (n,), generator=g)]
+
+
+def _flags(n1: int, n2: int) -> torch.Tensor:
+    f = torch.zeros(1, n1 + n2, 2)
+    f[0, :n1, 0] = 1.0
+    f[0, n1:, 1] = 1.0
+    return f
+
+
+class LearnedPolicy(Policy):
+    name = "learned"
+
+    def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None):
+        self.shape_model = shape_model.eval()
+        self.affordance = affordance.eval()
+        self.threads = threads
+
+    @classmethod
+    def from_checkpoints(cls, directory: Path | str, threads: int | None = None) -> "LearnedPolicy":
+        directory = Path(directory)
+        return cls(load_shape_model(directory), load_affordance(directory), threads)
+
+    @torch.no_grad()
+    def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
+        if self.threads is not None:
+            torch.set_num_threads(self.threads)
+        names = list(obs.parts)
+        if len(names) != 2:
+            raise PlanningError(f"LearnedPolicy: needs exactly 2 observed parts, got {names}")
+        missing = [n for n in names if n not in obs.imaginary]
+        if missing:
+            raise PlanningError(f"LearnedPolicy: no imaginary shape for part(s) {missing}")
+        empty = [n for n in names if len(obs.parts[n].points) == 0]
+        if empty:
+            raise PlanningError(f"LearnedPolicy: empty observed cloud for part(s) {empty}")
+        g = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        sm, af = self.shape_model.config, self.affordance.config
+        n_img = sm.disassembly.points_per_part
+        half = sm.scene_points // 2
+        part1 = _resample(obs.imaginary[names[0]], n_img, g).unsqueeze(0)
+        part2 = _resample(obs.imaginary[names[1]], n_img, g).unsqueeze(0)
+        scene = torch.cat([_resample(obs.parts[n].points, half, g) for n in names]).unsqueeze(0)
+        flags = _flags(half, half)
+        target_src = torch.cat([_resample(obs.imaginary[n], half, g)
+                                for n in names]).unsqueeze(0)
+        centroid = scene.mean(1)
+        shared = (sm.transformation.scene.sampling == af.scene.sampling == af.target.sampling
+                  and target_src.shape[1] == scene.shape[1])
+        if shared:  # one FPS pass for the scene and the (not yet moved) target
+            img_centre = target_src.mean(1, keepdim=True)
+            both = build_hierarchy(torch.cat([scene - centroid.unsqueeze(1), target_src - img_centre]),
+                                   af.scene.sampling)
+            scene_h, target_h0 = split_hierarchy(both)
+        else:
+            scene_h = build_hierarchy(scene - centroid.unsqueeze(1), sm.transformation.scene.sampling)
+        pred = self.shape_model.predict(part1, part2, scene, flags, scene_hierarchy=scene_h)
+        M = pred.M[0]
+        R, t = M[:3, :3], M[:3, 3]
+        target = target_src @ R.T + t
+        if shared:  # S' - centroid = R (x - c_img) + (R c_img + t - centroid)
+            target_h = transform_hierarchy(target_h0, R.unsqueeze(0),
+                                           (img_centre.squeeze(1) @ R.T + t - centroid))
+            scene_h_af = scene_h
+        else:
+            target_h = scene_h_af = None
+        v_world = pred.direction[0] @ R.T
+        ctx = self.affordance.encode(scene, flags, target, flags, v_world.unsqueeze(0),
+                                     scene_hierarchy=scene_h_af, target_hierarchy=target_h)
+        try:
+            a1, a2 = self.affordance.propose(ctx, flags, g)
+        except ValueError as e:
+            raise PlanningError(str(e)) from e
+        grasps, maps = {}, {}
+        for arm, name, action, offset in ((arms[0], names[0], a1, 0), (arms[1], names[1], a2, half)):
+            X = np.eye(4)
+            X[:3, :3] = gripper_rotation(action.orientation).double().numpy()
+            contact = scene[0, action.index].double().numpy()
+            X[:3, 3] = contact
+            grasps[arm] = GraspPose(part=name, X_WG=X, contact_point=contact, score=action.critic)
+            maps[name] = self._map_to_cloud(obs.parts[name].points, scene[0, offset:offset + half],
+                                            action.affordance[offset:offset + half])
+        return AssemblyPlan(grasps=grasps, disassembly_dir=v_world.double().numpy(), alignment=M.double().numpy(),
+                            affordance=maps, source=self.name)
+
+    @staticmethod
+    def _map_to_cloud(points: np.ndarray, sampled: torch.Tensor, scores: torch.Tensor) -> np.ndarray:
+        """Each observed point takes the score of its nearest sampled point."""
+        p = torch.as_tensor(np.asarray(points), dtype=torch.float32)
+        out = torch.empty(p.shape[0])
+        for s in range(0, p.shape[0], 8192):
+            out[s:s + 8192] = scores[torch.cdist(p[s:s + 8192], sampled).argmin(1)]
+        return out.numpy().astype(np.float64)
