@@ -15,6 +15,7 @@ from pydantic import ValidationError
 
 from models.service import AffordanceService, PolicyLoadError, load_policy
 from perception.service import PerceptionService
+from runtime.services.cli import add_subcommands
 from runtime.services.config import SERVICE_NAMES, ServicesConfig
 from runtime.services.keys import Keys
 from runtime.services.liveliness import declare_alive
@@ -83,17 +84,11 @@ def serve(kind: str, config_path: Path, recording_id: str | None = None, rrd: Pa
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="runtime serve", description=__doc__)
-    parser.add_argument("kind", choices=SERVICE_NAMES)
-    parser.add_argument("config", type=Path)
-    parser.add_argument("--recording-id", default=None)
-    parser.add_argument("--rrd", type=Path, default=None)
-    args = parser.parse_args(argv)
-    try:
-        return serve(args.kind, args.config, args.recording_id, args.rrd)
-    except ServeError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    """`python -m runtime.services.serve ...`: the same command as `runtime serve ...`."""
+    parser = argparse.ArgumentParser(prog="runtime")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["serve", *(sys.argv[1:] if argv is None else argv)])
+    return args.func(args)
 
 
 if __name__ == "__main__":
