@@ -19,12 +19,12 @@ from scipy.spatial import cKDTree
 
 from objects.errors import ObjectError
 
-FRACTURE_VERSION = 1  # bump when the algorithm or its defaults change: part of every cache key
+FRACTURE_VERSION = 2  # bump when the algorithm or its defaults change: part of every cache key
 
 
 @dataclass(frozen=True)
 class FractureSettings:
-    roughness: tuple[float, float] = (0.025, 0.05)  # seam amplitude, as a fraction of the object's size
+    roughness: tuple[float, float] = (0.02, 0.04)  # seam amplitude, as a fraction of the object's size
     grid: int = 56  # heightfield resolution of a blade
     min_piece_fraction: float = 0.3  # each piece >= this / N of the whole volume
     attempts_per_cut: int = 40
@@ -50,12 +50,12 @@ def _orthonormal_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _noise(rng: np.random.Generator, size: float, roughness: float, uu: np.ndarray, vv: np.ndarray) -> np.ndarray:
     """A random smooth-but-irregular heightfield: a few long waves plus a rougher short-wave octave."""
     height = np.zeros_like(uu)
-    for wavelength, amplitude, count in ((0.6, 1.0, 3), (0.25, 0.45, 4), (0.1, 0.15, 6)):
+    for wavelength, amplitude, count in ((0.5, 1.0, 3), (0.2, 0.5, 4), (0.08, 0.25, 6)):
         for _ in range(count):
             angle = rng.uniform(0, 2 * np.pi)
             k = 2 * np.pi / (wavelength * size * rng.uniform(0.7, 1.3))
             phase = rng.uniform(0, 2 * np.pi)
-            height += amplitude / count * np.sin(k * (np.cos(angle) * uu + np.sin(angle) * vv) + phase)
+            height += amplitude / np.sqrt(count) * np.sin(k * (np.cos(angle) * uu + np.sin(angle) * vv) + phase)
     return roughness * size * height
 
 
