@@ -2,7 +2,8 @@
 driven tick by tick through the backend interface (as the controller drives it)."""
 from __future__ import annotations
 
-from typing import Any, Callable
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -28,11 +29,6 @@ def robot_config(**sections: Any) -> RobotConfig:
     }
     data.update(sections)
     return validate_config(data, "tests/hw")
-
-
-@pytest.fixture
-def make_config() -> Callable[..., RobotConfig]:
-    return robot_config
 
 
 def box_body(name: str, size: float, mass: float, xyz: tuple[float, float, float]) -> FreeBody:
@@ -73,3 +69,9 @@ def move_joints(backend: Backend, arm: str, q_goal: np.ndarray, seconds: float) 
         backend.wait_tick()
     hold[arm] = np.asarray(q_goal, dtype=float)
     hold_for(backend, 0.1, hold)
+
+
+@pytest.fixture
+def sim() -> SimpleNamespace:
+    """The helpers above, for the test modules (which cannot import a conftest)."""
+    return SimpleNamespace(robot_config=robot_config, box_body=box_body, hold_for=hold_for, move_joints=move_joints)
