@@ -1,0 +1,130 @@
+"""`runtime objects build|list|show`: build the benchmark, list what is built, picture one asset.
+
+Run standalone as `python -m objects.cli ...`; the runtime CLI calls `add_subcommands`."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from tqdm import tqdm
+
+from objects.build import DEFAULT_CACHE_DIR, load_asset
+from objects.cache import read_record
+from objects.categories import CATEGORIES
+from objects.errors import ObjectError
+from objects.spec import ObjectSpec
+from objects.split import SPLITS
+
+
+def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
+    objects = subparsers.add_parser("objects", help="fractured-object benchmark assets")
+    sub = objects.add_subparsers(dest="objects_command", required=True)
+
+    build = sub.add_parser("build", help="build (or find in the cache) N instances of each category")
+    build.add_argument("--categories", nargs="+", default=list(CATEGORIES), metavar="CATEGORY", help="default: all 15")
+    build.add_argument("--instances", type=int, default=5, help="instances per category (default 5)")
+    build.add_argument("--first-instance", type=int, default=0)
+    build.add_argument("--pieces", type=int, default=2)
+    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel worker processes")
+    build.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    build.set_defaults(objects_func=_build)
+
+    listing = sub.add_parser("list", help="list the built assets by split")
+    listing.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    listing.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    listing.set_defaults(objects_func=_list)
+
+    show = sub.add_parser("show", help="write a Rerun recording and a PNG of one built asset")
+    show.add_argument("id", help="asset id as printed by `list`, e.g. Mug-0003-s0-p2")
+    show.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    show.add_argument("--out", type=Path, default=Path("runs/objects"), help="output folder")
+    show.add_argument("--directions", type=int, default=300, help="disassembly directions to sample")
+    show.set_defaults(objects_func=_show)
+
+
+def _build_one(spec: dict, cache_dir: Path) -> str:
+    return load_asset(ObjectSpec(**spec), cache_dir).id
+
+
+def _build(args: argparse.Namespace) -> int:
+    unknown = [c for c in args.categories if c not in CATEGORIES]
+    if unknown:
+        raise ObjectError(f"unknown categories {', '.join(unknown)}; known categories: {', '.join(CATEGORIES)}")
+    specs = [dict(category=c, instance=i, seed=args.seed, pieces=args.pieces)
+             for c in args.categories for i in range(args.first_instance, args.first_instance + args.instances)]
+    failures: list[str] = []
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = {pool.submit(_build_one, spec, args.cache_dir): spec for spec in specs}
+        for future in tqdm(as_completed(futures), total=len(futures), desc="objects", unit="asset"):
+            spec = futures[future]
+            try:
+                future.result()
+            except Exception as error:  # one failed instance must not stop the batch
+                failures.append(f"{spec['category']} instance {spec['instance']}: {error}")
+                tqdm.write(f"FAILED {failures[-1]}", file=sys.stderr)
+    print(f"built {len(specs) - len(failures)} of {len(specs)} assets in {args.cache_dir}")
+    for failure in failures:
+        print(f"  failed: {failure}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def built_records(cache_dir: Path) -> list[tuple[Path, dict]]:
+    return sorted(((p.parent, read_record(p.parent)) for p in Path(cache_dir).glob("*/*/record.json")),
+                  key=lambda item: item[1]["id"])
+
+
+def _list(args: argparse.Namespace) -> int:
+    by_split: dict[str, list[dict]] = {s: [] for s in SPLITS}
+    for _, record in built_records(args.cache_dir):
+        by_split.setdefault(record["split"], []).append(record)
+    if args.json:
+        print(json.dumps({s: [r["id"] for r in rs] for s, rs in by_split.items()}, indent=1))
+        return 0
+    for split, records in by_split.items():
+        print(f"{split}: {len(records)}")
+        for r in records:
+            masses = ", ".join(f"{p['mass'] * 1000:.0f} g" for p in r["pieces"])
+            print(f"  {r['id']:28s} {len(r['pieces'])} pieces ({masses})")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from objects.disassembly import feasible_directions
+    from objects.recording import write_recording
+    from objects.render import picture
+    from objects.store import record_from_entry
+
+    matches = [entry for entry, record in built_records(args.cache_dir) if record["id"] == args.id]
+    if not matches:
+        raise ObjectError(f"no built asset with id {args.id!r} in {args.cache_dir}; see `objects list`")
+    asset = record_from_entry(max(matches, key=lambda e: (e / "record.json").stat().st_mtime))
+    gt = feasible_directions(asset, moving=1, n_dirs=args.directions)
+    out = args.out / asset.id
+    out.mkdir(parents=True, exist_ok=True)
+    rrd = write_recording(asset, out / f"{asset.id}.rrd", gt)
+    png = picture(asset, out / f"{asset.id}.png", gt.feasible_directions)
+    print(json.dumps({"id": asset.id, "recording": str(rrd), "picture": str(png), "feasible_fraction": gt.fraction}))
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        return args.objects_func(args)
+    except ObjectError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m objects.cli")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    return run(parser.parse_args(["objects", *(argv if argv is not None else sys.argv[1:])]))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
