@@ -2,7 +2,9 @@
 conditioned on VN-DGCNN features of the imaginary assembled shape.
 
 Per part, VN-DGCNN gives an equivariant feature E_i (3 x C) and an invariant Gram G_i (C x C); as in
-the reference, the shape feature is (G_1 + G_2) applied to each E_i -> 2C equivariant vectors.
+the reference, (G_1 + G_2) is applied to each E_i; the shape feature keeps E_1, E_2 beside them
+(E G alone is dominated by E's principal direction) -> 4C equivariant vectors, each block scaled to
+unit RMS length.
 Deliberate deviation from the reference (which flattens them into an MLP): the heads stay exactly
 SO(3)-equivariant. The decoder outputs 2C weights from invariant inputs and the direction is the
 weighted sum of the equivariant vectors; the encoder sees the direction only through its
@@ -35,8 +37,8 @@ class DisassemblyConfig:
 
 @dataclass(frozen=True)
 class ShapeFeatures:
-    equivariant: torch.Tensor  # (B, 3, 2C), in the imaginary shape's frame
-    invariant: torch.Tensor  # (B, frame_vectors * 2C)
+    equivariant: torch.Tensor  # (B, 3, 4C), in the imaginary shape's frame
+    invariant: torch.Tensor  # (B, frame_vectors * 4C)
     centroid: torch.Tensor  # (B, 3) of both parts' points, the centre the features are taken about
 
 
@@ -44,19 +46,26 @@ class ShapeEncoder(nn.Module):
     def __init__(self, config: DisassemblyConfig):
         super().__init__()
         self.vn = VNDGCNN(config.encoder)
-        c2 = 2 * config.encoder.out_channels
+        c2 = self.channels = 4 * config.encoder.out_channels
         self.frame = VNLinear(c2, config.frame_vectors)
         self.invariant_width = config.frame_vectors * c2
 
     def forward(self, part1: torch.Tensor, part2: torch.Tensor) -> ShapeFeatures:
         """part1, part2 (B, N, 3) in the imaginary shape's (any) frame."""
         B = part1.shape[0]
-        centroid = torch.cat([part1, part2], 1).mean(1)
-        pts = torch.cat([part1, part2], 0) - torch.cat([centroid, centroid], 0).unsqueeze(1)
+        both = torch.cat([part1, part2], 1)
+        centroid = both.mean(1)
+        # scale-normalised (by the RMS radius): VN layers are homogeneous, so metres would shrink
+        # every feature by powers of the object's size
+        scale = (both - centroid.unsqueeze(1)).pow(2).sum(-1).mean(1).sqrt().clamp_min(1e-6)
+        pts = (torch.cat([part1, part2], 0) - torch.cat([centroid, centroid], 0).unsqueeze(1)) \
+            / torch.cat([scale, scale], 0)[:, None, None]
         equiv, gram = self.vn(pts)  # (2B, 3, C), (2B, C, C)
         g = gram[:B] + gram[B:]
-        e = torch.cat([equiv[:B] @ g, equiv[B:] @ g], dim=-1)  # (B, 3, 2C)
-        invariant = (self.frame(e).transpose(1, 2) @ e).flatten(1)  # (B, frame_vectors * 2C)
+        g = g / (g.diagonal(dim1=1, dim2=2).mean(-1)[:, None, None] + 1e-6)
+        blocks = [equiv[:B], equiv[B:], equiv[:B] @ g, equiv[B:] @ g]
+        e = torch.cat([b / (b.pow(2).sum(1).mean(-1).sqrt()[:, None, None] + 1e-6) for b in blocks], dim=-1)
+        invariant = (self.frame(e).transpose(1, 2) @ e).flatten(1)  # (B, frame_vectors * 4C)
         return ShapeFeatures(e, invariant, centroid)
 
 
@@ -65,7 +74,7 @@ class DisassemblyPredictor(nn.Module):
         super().__init__()
         self.config = config
         self.shape = ShapeEncoder(config)
-        c2 = 2 * config.encoder.out_channels
+        c2 = self.shape.channels
         inv = self.shape.invariant_width
         self.dir_embed = nn.Linear(c2, config.dir_embed)
         self.enc = mlp([inv + config.dir_embed, config.hidden, config.hidden])

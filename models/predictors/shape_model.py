@@ -46,7 +46,7 @@ class ShapeModel(nn.Module):
         super().__init__()
         self.config = config
         self.disassembly = DisassemblyPredictor(config.disassembly)
-        c2 = 2 * config.disassembly.encoder.out_channels
+        c2 = self.disassembly.shape.channels
         self.transformation = TransformationPredictor(c2, self.disassembly.shape.invariant_width,
                                                       config.transformation)
 
@@ -59,7 +59,7 @@ class ShapeModel(nn.Module):
         losses = self.disassembly.loss(feats, batch.direction)
         hierarchy, centroid = self._scene(batch.scene)
         cond = self.transformation.condition(feats, hierarchy, batch.scene_flags, batch.direction)
-        losses.update(self.transformation.loss(feats, cond, centroid, batch.R_gt, batch.t_gt))
+        losses.update(self.transformation.loss(feats, cond, centroid, batch.direction, batch.R_gt, batch.t_gt))
         losses["total"] = losses["disassembly"] + losses["transformation"]
         return losses
 
@@ -74,5 +74,5 @@ class ShapeModel(nn.Module):
         else:
             hierarchy, centroid = scene_hierarchy, scene.mean(1)
         cond = self.transformation.condition(feats, hierarchy, scene_flags, direction)
-        tf = self.transformation.predict(feats, cond, centroid)
+        tf = self.transformation.predict(feats, cond, centroid, direction)
         return ShapePrediction(direction, tf, tf.matrix(feats.centroid), feats)

@@ -4,8 +4,9 @@ features, a PointNet++ global feature of the observed scene and the disassembly 
 
 M is predicted as (R, t): R from the 6D representation (geodesic loss), t the world position of S's
 centroid at alignment (L1), so M = [R | t - R c_S]. The rotation keeps the disassembly predictor's
-equivariance: the decoder outputs two vectors in S's frame as weighted sums of the equivariant shape
-vectors; they are the world x and y axes seen from S, i.e. the first two columns of R^T. The scene
+equivariance: the decoder outputs two vectors in S's frame as weighted sums of equivariant vectors
+(the shape vectors, the disassembly direction, their cross products with it); they are the world x
+and y axes seen from S, i.e. the first two columns of R^T. The scene
 (world frame) enters through invariant PointNet++ features, translation-invariant too: t is
 predicted relative to the scene's centroid."""
 from __future__ import annotations
@@ -62,7 +63,7 @@ class TransformationPredictor(nn.Module):
         cond = shape_invariant + config.scene.global_width + config.dir_embed
         self.enc = mlp([cond + config.target_embed, config.hidden, config.hidden])
         self.gauss = GaussianHead(config.hidden, config.z_dim)
-        self.dec = mlp([cond + config.z_dim, config.hidden, config.hidden, 2 * shape_channels + 3])
+        self.dec = mlp([cond + config.z_dim, config.hidden, config.hidden, 2 * (2 * shape_channels + 1) + 3])
 
     def condition(self, feats: ShapeFeatures, scene: Hierarchy, scene_flags: torch.Tensor,
                   direction: torch.Tensor) -> torch.Tensor:
@@ -70,20 +71,30 @@ class TransformationPredictor(nn.Module):
         proj = (direction.unsqueeze(1) @ feats.equivariant).squeeze(1)
         return torch.cat([feats.invariant, self.scene.global_feature(scene, scene_flags), self.dir_embed(proj)], -1)
 
-    def decode(self, feats: ShapeFeatures, cond: torch.Tensor, z: torch.Tensor,
-               scene_centroid: torch.Tensor) -> Transformation:
-        out = self.dec(torch.cat([cond, z], -1))
-        c2 = feats.equivariant.shape[-1]
-        w = out[:, :2 * c2].reshape(-1, 2, c2)
-        axes = feats.equivariant @ w.transpose(1, 2)  # (B, 3, 2): world x, y seen from S
-        R = rotation_from_6d(torch.cat([axes[..., 0], axes[..., 1]], -1)).transpose(1, 2)
-        return Transformation(R, scene_centroid + out[:, 2 * c2:])
+    @staticmethod
+    def basis(feats: ShapeFeatures, direction: torch.Tensor) -> torch.Tensor:
+        """(B, 3, 2 * 4C + 1) equivariant vectors the axes are built from: the shape vectors, the
+        disassembly direction and their cross products with it (the direction fixes where the world's
+        robot-to-robot axis goes, so it belongs in the span)."""
+        d = direction.unsqueeze(-1)
+        crosses = torch.cross(d.expand_as(feats.equivariant), feats.equivariant, dim=1)
+        return torch.cat([feats.equivariant, crosses, d], -1)
 
-    def loss(self, feats: ShapeFeatures, cond: torch.Tensor, scene_centroid: torch.Tensor,
+    def decode(self, feats: ShapeFeatures, cond: torch.Tensor, z: torch.Tensor,
+               scene_centroid: torch.Tensor, direction: torch.Tensor) -> Transformation:
+        out = self.dec(torch.cat([cond, z], -1))
+        basis = self.basis(feats, direction)
+        nb = basis.shape[-1]
+        w = out[:, :2 * nb].reshape(-1, 2, nb)
+        axes = basis @ w.transpose(1, 2)  # (B, 3, 2): world x, y seen from S
+        R = rotation_from_6d(torch.cat([axes[..., 0], axes[..., 1]], -1)).transpose(1, 2)
+        return Transformation(R, scene_centroid + out[:, 2 * nb:])
+
+    def loss(self, feats: ShapeFeatures, cond: torch.Tensor, scene_centroid: torch.Tensor, direction: torch.Tensor,
              R_gt: torch.Tensor, t_gt: torch.Tensor) -> dict[str, torch.Tensor]:
         target = torch.cat([(R_gt @ feats.equivariant).flatten(1), t_gt - scene_centroid], -1)
         mu, logvar = self.gauss(self.enc(torch.cat([cond, self.target_embed(target)], -1)))
-        pred = self.decode(feats, cond, reparameterise(mu, logvar), scene_centroid)
+        pred = self.decode(feats, cond, reparameterise(mu, logvar), scene_centroid, direction)
         rot = geodesic_angle(pred.R, R_gt).mean()
         trans = (pred.t - t_gt).abs().sum(-1).mean()
         kl = kl_divergence(mu, logvar)
@@ -92,7 +103,7 @@ class TransformationPredictor(nn.Module):
                 "transformation": c.rot_weight * rot + c.trans_weight * trans + c.kl_weight * kl}
 
     def predict(self, feats: ShapeFeatures, cond: torch.Tensor, scene_centroid: torch.Tensor,
-                z: torch.Tensor | None = None) -> Transformation:
+                direction: torch.Tensor, z: torch.Tensor | None = None) -> Transformation:
         if z is None:
             z = torch.zeros(cond.shape[0], self.config.z_dim, dtype=cond.dtype)
-        return self.decode(feats, cond, z, scene_centroid)
+        return self.decode(feats, cond, z, scene_centroid, direction)
