@@ -158,3 +158,32 @@ def test_bad_commands_are_refused_with_the_reason(sim):
         backend.gripper("left", GripperCommand(0.02, 500.0))
     with pytest.raises(ValueError, match="width"):
         backend.gripper("left", GripperCommand(0.2, 50.0))
+
+
+def test_object_pieces_start_one_on_each_robots_side_and_rest_on_the_table(sim, tmp_path):
+    import manifold3d as mf
+
+    from objects import ObjectSpec, load_asset
+    from objects.geometry import to_trimesh
+
+    cylinder = mf.Manifold.cylinder(0.10, 0.03, 0.03, 48, True)  # cut in two by the plane z = 0.01
+    paths = [tmp_path / "bottom.obj", tmp_path / "top.obj"]
+    for solid, path in zip(cylinder.split_by_plane((0.0, 0.0, 1.0), 0.01)[::-1], paths):
+        to_trimesh(solid).export(path)
+    asset = load_asset(ObjectSpec(piece_files=paths), tmp_path / "cache")
+    backend = started(sim.robot_config(), list(asset.pieces))
+    sim.hold_for(backend, 0.5)
+    truth = backend.truth()
+    poses = truth.object_poses()
+    assert set(poses) == {"piece_0", "piece_1"}
+    for name, side_y in (("piece_0", -0.25), ("piece_1", 0.25)):  # under the left / right ready TCP
+        com = poses[name][:3, :3] @ asset.piece(name).com + poses[name][:3, 3]
+        assert np.allclose(com[:2], [0.0, side_y], atol=0.02)
+        touching = {c.body_b for c in truth.contacts() if c.body_a == name} | {
+            c.body_a for c in truth.contacts() if c.body_b == name
+        }
+        assert touching == {"table"}
+    q_before = {n: X.copy() for n, X in poses.items()}
+    sim.hold_for(backend, 0.3)
+    for name, X in truth.object_poses().items():  # at rest
+        assert np.linalg.norm(X[:3, 3] - q_before[name][:3, 3]) < 1e-3

@@ -1,0 +1,29 @@
+"""The static scene: the table's top where the config says, and friction on every contact geometry."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from hw.panda.model import add_panda
+from hw.sim.bodies import add_free_body
+from hw.sim.scene import add_table, set_friction
+from runtime.config.schema import TableConfig
+
+
+def test_friction_reaches_every_proximity_geometry_and_the_table_top_is_at_top_z(sim):
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="lagged"), builder)
+    add_panda(plant, "left", np.eye(4))
+    table = add_table(plant, TableConfig(size=[0.8, 1.6, 0.04], center_xy=[0.1, 0.0], top_z=0.3))
+    add_free_body(plant, sim.box_body("box", 0.05, 0.2, (0.1, 0.0, 0.325)))
+    changed = set_friction(plant, scene_graph, 0.8)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    proximity = [g for g in inspector.GetAllGeometryIds() if inspector.GetProximityProperties(g) is not None]
+    assert changed == len(proximity) == 11 + 1 + 2  # 11 Panda links, the table, the box's two convex halves
+    for gid in proximity:
+        mu = inspector.GetProximityProperties(gid).GetProperty("material", "coulomb_friction")
+        assert (mu.static_friction(), mu.dynamic_friction()) == (0.8, 0.8)
+    context = plant.CreateDefaultContext()
+    assert np.allclose(table.EvalPoseInWorld(context).translation(), [0.1, 0.0, 0.3 - 0.02])
