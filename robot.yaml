@@ -26,6 +26,7 @@ limits: {}             # Panda datasheet velocity/acceleration/jerk; lower them 
 scene:
   table: {size: [0.8, 1.6, 0.04], center_xy: [0.0, 0.0], top_z: 0.0}
   friction: 1.0
+  object: {category: Mug, instance: 1}   # objects.ObjectSpec: the fractured object on the table
   cameras:
     - name: overhead
       position: [0.55, 0.0, 0.75]
@@ -35,41 +36,28 @@ scene:
       fov_y_deg: 60
 
 task:
-  initial: ready
-  max_sim_time_s: 60
+  # The paper's three steps on a fractured object: pick (a failed grasp is retried with the next
+  # candidate, the gripper x-axis turned 60 deg: 6 candidates in all), align, assemble. Each skill's
+  # implementation is swappable: heuristic | oracle | service | a dotted path 'pkg.module:Class'.
+  initial: pick
+  max_sim_time_s: 40
   states:
-    ready:
-      skill: move
-      params:
-        arms:
-          left: {named: ready, gripper: open}
-          right: {named: ready, gripper: open}
-      timeout_s: 10
-      transitions: {succeeded: reach, failed: fail, timed_out: fail}
-    reach:
-      skill: move
-      params:
-        speed: 0.5
-        arms:
-          left: {tcp: {xyz: [0.0, -0.25, 0.15], rpy_deg: [180, 0, 0]}}
-          right: {tcp: {xyz: [0.0, 0.25, 0.15], rpy_deg: [180, 0, 0]}}
-      timeout_s: 10
-      transitions: {succeeded: grasp, failed: fail, timed_out: fail}
-    grasp:
-      skill: move
-      params:
-        arms:
-          left: {gripper: close, gripper_force_n: 40}
-          right: {gripper: close, gripper_force_n: 40}
-      timeout_s: 5
-      transitions: {succeeded: home, failed: fail, timed_out: fail}
-    home:
-      skill: move
-      params:
-        arms:
-          left: {named: initial, gripper: open}
-          right: {named: initial, gripper: open}
-      timeout_s: 10
+    pick:
+      skill: pick
+      impl: heuristic
+      timeout_s: 12
+      retries: 5
+      transitions: {succeeded: align, failed: fail, timed_out: fail}
+    align:
+      skill: align
+      impl: heuristic
+      params: {gap_m: 0.05}
+      timeout_s: 8
+      transitions: {succeeded: assemble, failed: fail, timed_out: fail}
+    assemble:
+      skill: assemble
+      impl: heuristic
+      timeout_s: 8
       transitions: {succeeded: done, failed: fail, timed_out: fail}
 
 services:

@@ -51,6 +51,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
     wall0 = time.perf_counter()
     status, failed_state, reason = "error", None, ""
     backend = controller = machine = scene = None
+    ctx = None
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     try:
         services.__enter__()
@@ -117,6 +118,10 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
                                         "outcome": t.outcome.value, "reason": t.reason, "target": t.target}
                                        for t in (machine.history if machine else [])],
                           run_dir=str(run_dir), seed=cfg.seed)
+        if backend is not None and ctx is not None:  # the assembly verdict: runtime/assembly_metrics.py
+            from runtime.assembly_metrics import fill_verdict
+
+            fill_verdict(verdict, backend.truth(), ctx.blackboard.get("asset"), cfg, ctx.blackboard)
         recorder.event(f"verdict: {status}" + (f" in {failed_state}" if failed_state else "") + f": {reason}",
                        "INFO" if status == "succeeded" else "ERROR", path="/task/verdict")
         recorder.log("/metrics/verdict", rr.TextDocument(verdict.to_json(), media_type="text/markdown"))

@@ -10,6 +10,15 @@ from skills.base import Skill
 # stop a task that does not use it.
 BUILTIN: dict[tuple[str, str], str] = {
     ("move", "default"): "skills.move:MoveSkill",
+    ("pick", "heuristic"): "skills.pick:HeuristicPick",
+    ("pick", "oracle"): "skills.pick:OraclePick",
+    ("pick", "service"): "skills.pick:ServicePick",
+    ("align", "heuristic"): "skills.align:HeuristicAlign",
+    ("align", "oracle"): "skills.align:OracleAlign",
+    ("align", "service"): "skills.align:ServiceAlign",
+    ("assemble", "heuristic"): "skills.assemble:HeuristicAssemble",
+    ("assemble", "oracle"): "skills.assemble:OracleAssemble",
+    ("assemble", "service"): "skills.assemble:ServiceAssemble",
 }
 
 

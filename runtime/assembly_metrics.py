@@ -1,0 +1,104 @@
+"""The assembly verdict: how far the two pieces are from assembled, and whether that counts.
+
+Every piece's body frame is the unbroken object's frame (objects/asset.py), so the pieces are assembled
+exactly when their poses coincide: delta_p is the distance between the two frames' origins (metres), delta_q
+the angle of their relative rotation (degrees).
+
+Success, two ways:
+- `success_paper`: the reference implementation's test, scaled to real size. Its thresholds are
+  delta_p <= 0.2 scene units and delta_q <= 30 deg for objects scaled to 0.4 units (Breaking Bad meshes are
+  normalised to a unit bounding box, so an object is ~0.4 units across): 0.2 is half the object's size.
+  Here: delta_p <= 0.5 x the assembled object's largest bounding-box side, delta_q <= 30 deg, and no bad
+  contact (gripper i touching piece j != i).
+- `success_strict`: what a person would call assembled: delta_p <= 1 cm and delta_q <= 10 deg, no bad
+  contact and no gripper-gripper contact. 1 cm is about the relief of the rough seams (a few mm) plus what
+  a 2048-point camera cloud can resolve at the table; beyond it the seams visibly gape. At 10 deg a 10 cm
+  piece is already 1.7 cm out at its far edge, so looser angles would contradict the 1 cm.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hw.backend import GroundTruth
+
+PAPER_DP_FRACTION = 0.5  # 0.2 units of a 0.4-unit object
+PAPER_DQ_DEG = 30.0
+STRICT_DP_M = 0.01
+STRICT_DQ_DEG = 10.0
+CONTACT_FORCE_MIN_N = 1e-6
+
+
+@dataclass(frozen=True)
+class AssemblyMetrics:
+    delta_p_m: float
+    delta_q_deg: float
+    bad_contacts: list[str] = field(default_factory=list)
+    gripper_contact: bool = False
+    object_size_m: float = 0.0
+    success_paper: bool = False
+    success_strict: bool = False
+
+
+def relative_error(X_a: np.ndarray, X_b: np.ndarray) -> tuple[float, float]:
+    """(distance between the frames' origins, angle of the relative rotation in degrees)."""
+    dp = float(np.linalg.norm(X_a[:3, 3] - X_b[:3, 3]))
+    R = X_a[:3, :3].T @ X_b[:3, :3]
+    dq = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+    return dp, dq
+
+
+def object_size(asset) -> float:
+    """The assembled object's largest bounding-box side (m)."""
+    vertices = np.vstack([np.asarray(p.mesh().vertices) for p in asset.pieces])
+    return float(np.max(vertices.max(axis=0) - vertices.min(axis=0)))
+
+
+def _arm_of(body: str, arms: tuple[str, ...]) -> str | None:
+    arm, _, _ = body.partition("/")
+    return arm if "/" in body and arm in arms else None
+
+
+def contact_problems(contacts, parts: dict[str, str]) -> tuple[list[str], bool]:
+    """(bad contacts 'left/panda_leftfinger-piece_1' where an arm touches a piece it does not hold,
+    whether the two robots touch each other). `parts`: arm -> the piece it handles."""
+    arms = tuple(parts)
+    bad, robots_touch = [], False
+    for c in contacts:
+        if c.force_n < CONTACT_FORCE_MIN_N:
+            continue
+        arm_a, arm_b = _arm_of(c.body_a, arms), _arm_of(c.body_b, arms)
+        if arm_a and arm_b and arm_a != arm_b:
+            robots_touch = True
+            bad.append(f"{c.body_a}-{c.body_b}")
+            continue
+        for arm, other in ((arm_a, c.body_b), (arm_b, c.body_a)):
+            if arm and other in parts.values() and other != parts[arm]:
+                bad.append(f"{arm if arm == arm_a else arm_b}:{c.body_a}-{c.body_b}")
+    return sorted(set(bad)), robots_touch
+
+
+def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> AssemblyMetrics:
+    """The verdict's metrics at the current instant. `parts`: arm -> piece name (arm order = piece order)."""
+    names = list(parts.values())
+    poses = truth.object_poses()
+    dp, dq = relative_error(poses[names[0]], poses[names[1]])
+    bad, robots_touch = contact_problems(truth.contacts(), parts)
+    gripper_piece = [b for b in bad if ":" in b]
+    size = object_size(asset)
+    paper = dp <= PAPER_DP_FRACTION * size and dq <= PAPER_DQ_DEG and not gripper_piece
+    strict = dp <= STRICT_DP_M and dq <= STRICT_DQ_DEG and not bad and not robots_touch
+    return AssemblyMetrics(dp, dq, bad, robots_touch, size, bool(paper), bool(strict))
+
+
+def fill_verdict(verdict, truth: GroundTruth | None, asset, cfg, blackboard: dict) -> None:
+    """Write the metrics and the failed phase (the skill of the failed state) into an episode's Verdict."""
+    if verdict.failed_state and verdict.failed_state in cfg.task.states:
+        verdict.failed_phase = cfg.task.states[verdict.failed_state].skill
+    if truth is None or asset is None or len(asset.pieces) < 2:
+        return
+    parts = blackboard.get("parts") or {arm: p.name for arm, p in zip(cfg.arm_names, asset.pieces)}
+    m = assembly_metrics(truth, asset, parts)
+    verdict.delta_p_m, verdict.delta_q_deg, verdict.bad_contacts = m.delta_p_m, m.delta_q_deg, m.bad_contacts
+    verdict.success_paper, verdict.success_strict = m.success_paper, m.success_strict

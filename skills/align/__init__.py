@@ -1,0 +1,155 @@
+"""`align`: carry both held pieces to the alignment poses: the assembled object at the plan's alignment
+pose M, each piece moved `gap_m` back along the disassembly direction (piece 1 by -gap, piece 2 by +gap),
+so the seams face each other across a gap.
+
+Each gripper's target follows paper eq. 2 from the pose of the piece in the hand, measured after the
+grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is
+the piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
+piece's imaginary-shape part onto its observed cloud, seeded by the registration on the table carried
+through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
+the assembled object is turned about the disassembly direction (which keeps the seams facing along the
+line between the robots) until both arms have IK solutions."""
+from __future__ import annotations
+
+from typing import Annotated, ClassVar
+
+import numpy as np
+import rerun as rr
+from pydantic import Field
+
+from skills.align.in_hand import register
+from skills.base import Result, Run, Skill, SkillParams
+from skills.pick import (GRASPED_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
+                         move_or_block, observe_parts, solve_ik_within_limits, translated)
+from skills.plan import AssemblyPlan
+from skills.policy import PlanningError
+
+ALIGN_KEY = "alignment"  # blackboard: AlignmentState
+TABLE_REGISTRATION_KEY = "table_registration"  # blackboard: part -> X_W_model on the table
+ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def turned_about(M: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """M turned by `angle` about the line through M's origin along `axis`."""
+    out = M.copy()
+    out[:3, :3] = _rotation(axis, angle) @ M[:3, :3]
+    return out
+
+
+def piece_targets(M: np.ndarray, direction: np.ndarray, gap: float, arms: tuple[str, str]) -> dict[str, np.ndarray]:
+    """World poses of the pieces' model frames at the alignment: piece 1 at -gap, piece 2 at +gap along d."""
+    return {arms[0]: translated(M, -gap * direction), arms[1]: translated(M, gap * direction)}
+
+
+def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Paper eq. 2: the gripper pose that puts the held piece (X_G_P) at its target pose."""
+    return {arm: X_WP @ inverse(in_hand[arm]) for arm, X_WP in pieces.items()}
+
+
+class AlignParams(SkillParams):
+    gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
+    settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
+    max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
+
+
+class AlignSkill(Skill):
+    skill = "align"
+    impl: ClassVar[str] = ""
+    Params = AlignParams
+
+    def measure_in_hand(self, parts: dict[str, str]) -> dict[str, np.ndarray]:
+        """arm -> X_G_P, the piece's model frame in the measured TCP frame. Raise PlanningError if unknown."""
+        raise NotImplementedError
+
+    def run(self) -> Run:
+        ctx, p = self.ctx, self.params
+        plan: AssemblyPlan | None = ctx.blackboard.get(PLAN_KEY)
+        grasped = ctx.blackboard.get(GRASPED_KEY, {})
+        if plan is None or set(grasped) != set(ctx.arms):
+            return Result.fail("align needs both pieces held (run pick first)")
+        parts = ctx.blackboard[PARTS_KEY]
+        try:
+            in_hand = self.measure_in_hand(parts)
+        except PlanningError as exc:
+            return Result.fail(f"measuring the pieces in the hands: {exc}")
+        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+        for roll in ROLLS_DEG:
+            M = turned_about(plan.alignment, direction, np.radians(roll))
+            targets = gripper_targets(piece_targets(M, direction, p.gap_m, ctx.arms), in_hand)
+            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
+            if all(q is not None for q in goals.values()):
+                break
+        else:
+            return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg)")
+        ctx.blackboard[ALIGN_KEY] = {"M": M, "direction": direction, "in_hand": in_hand, "gap": p.gap_m,
+                                     "roll_deg": roll}
+        self._log(M, direction, targets)
+        if not (yield from move_or_block(ctx, goals, p.speed)):
+            ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
+        yield from ctx.wait(p.settle_s)
+        dropped = [arm for arm in ctx.arms if ctx.state(arm).gripper_width < 0.002]
+        if dropped:
+            return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
+        return Result.ok(f"aligned (turned {roll} deg about the direction)")
+
+    def _log(self, M: np.ndarray, direction: np.ndarray, targets: dict[str, np.ndarray]) -> None:
+        rec = self.ctx.recorder
+        origin = M[:3, 3]
+        rec.log("/world/plan/assembly_direction", rr.Arrows3D(origins=[origin - 0.1 * direction],
+                                                              vectors=[0.2 * direction], colors=[(255, 0, 255)],
+                                                              radii=0.003))
+        for arm, X in targets.items():
+            rec.log(f"/world/plan/alignment_target/{arm}",
+                    rr.Arrows3D(origins=[X[:3, 3]] * 3, vectors=(0.05 * X[:3, :3].T).tolist(),
+                                colors=[(255, 0, 0), (0, 255, 0), (0, 0, 255)], radii=0.002))
+        self.ctx.log(f"align: targets {', '.join(f'{a} {np.round(X[:3, 3], 3).tolist()}' for a, X in targets.items())}")
+
+
+class HeuristicAlign(AlignSkill):
+    impl = "heuristic"
+
+    def measure_in_hand(self, parts: dict[str, str]) -> dict[str, np.ndarray]:
+        ctx, p = self.ctx, self.params
+        bb = ctx.blackboard
+        first = bb.get(OBSERVATION_KEY)
+        imaginary = bb.get("imaginary", {})
+        if first is None or not all(part in imaginary for part in parts.values()):
+            raise PlanningError("no first observation / imaginary shape on the blackboard")
+        on_table = bb.setdefault(TABLE_REGISTRATION_KEY, {})
+        now = observe_parts(ctx)
+        out = {}
+        for arm, part in parts.items():
+            model = np.asarray(imaginary[part], dtype=float)
+            if part not in on_table:
+                seen = first.parts[part].points
+                on_table[part], _ = register(seen[:: max(1, len(seen) // 512)], model, seed=ctx.cfg.seed)
+            tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
+            guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
+            X_WP, rms = register(now.parts[part].points, model, guess)
+            if rms > p.max_icp_rms_m:
+                raise PlanningError(f"{part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm "
+                                    f"> max_icp_rms_m {p.max_icp_rms_m * 1000:.1f} mm")
+            out[arm] = inverse(ctx.tcp_pose(arm)) @ X_WP
+        return out
+
+
+class ServiceAlign(HeuristicAlign):
+    """The same measurement and eq. 2; the plan (M, direction) came from the inference service at pick."""
+
+    impl = "service"
+
+
+class OracleAlign(AlignSkill):
+    impl = "oracle"
+
+    def measure_in_hand(self, parts: dict[str, str]) -> dict[str, np.ndarray]:
+        if self.ctx.truth is None:
+            raise PlanningError("the oracle needs the simulator's ground truth")
+        poses = self.ctx.truth.object_poses()
+        return {arm: inverse(self.ctx.tcp_pose(arm)) @ poses[part] for arm, part in parts.items()}

@@ -1,0 +1,322 @@
+"""`pick`: both arms grasp their piece and lift it.
+
+Per arm: a grasp candidate from the planner (the plan is made once, from the first observation, and kept
+on the blackboard), pre-grasp `pregrasp_m` back along the approach axis, a straight approach, a close
+with a force limit, the checks (the fingers stopped on something: the gap; the piece moved with the hand:
+the gap again after the lift; the pieces undisturbed by the approach: a second observation at the grasp
+poses), then a lift.
+
+An arm whose grasp held keeps its piece across retries; a retry (`ctx.attempt` = k) takes, for each arm
+still empty, the next untried candidate: the planner's candidates turn the gripper's x-axis by 60 deg each
+(PAPER.md), candidates without an IK solution are skipped.
+
+Implementations differ only in the planner: `heuristic` (the paper's data-collection heuristic, on the
+camera's clouds), `service` (the same request sent to the inference service), `oracle` (the simulator's
+ground truth; an upper bound and a debugging aid)."""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Annotated, ClassVar, Generator
+
+import numpy as np
+import rerun as rr
+from pydantic import Field
+from scipy.spatial import cKDTree
+
+from hw.panda import limits as panda
+from perception.observation import Observation
+from skills.base import Result, Run, Skill, SkillParams
+from skills.plan import AssemblyPlan, GraspPose
+from skills.policy import PlanningError, Policy
+
+PLAN_KEY = "plan"  # blackboard: the AssemblyPlan
+GRASPED_KEY = "grasped"  # blackboard: arm -> the GraspPose that holds its piece
+TRIED_KEY = "tried_grasps"  # blackboard: arm -> indices of candidates already tried
+PARTS_KEY = "parts"  # blackboard: arm -> the piece name it handles
+OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made from
+TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
+IMAGINARY_POINTS = 2048
+
+
+def inverse(X: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = X[:3, :3].T
+    out[:3, 3] = -X[:3, :3].T @ X[:3, 3]
+    return out
+
+
+def translated(X: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    out = X.copy()
+    out[:3, 3] = X[:3, 3] + offset
+    return out
+
+
+def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> dict[str, np.ndarray]:
+    """The imaginary assembled shape S: each piece's surface points in the unbroken object's frame (the
+    runtime knows the object it is asked to assemble; the camera does not)."""
+    rng = np.random.default_rng(seed)
+    shape = {}
+    for piece in asset.pieces:
+        mesh = piece.mesh()
+        areas = mesh.area_faces
+        faces = rng.choice(len(areas), size=n, p=areas / areas.sum())
+        u, v = rng.random((2, n))
+        flip = u + v > 1
+        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+        tri = mesh.triangles[faces]
+        shape[piece.name] = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    return shape
+
+
+def observe_parts(ctx) -> Observation:
+    """One camera observation of the scene's pieces only (the label image also names robot links and the
+    table; perception is asked about the pieces), with the imaginary shape attached."""
+    asset = ctx.blackboard.get("asset")
+    if asset is None:
+        return ctx.observe()
+    names = [p.name for p in asset.pieces]
+    frame = ctx.controller.backend.frame(ctx.cfg.scene.cameras[0].name)
+    ctx.recorder.image(frame)
+    frame = replace(frame, label_names={k: v for k, v in frame.label_names.items() if v in names})
+    try:
+        obs = ctx.services.observe(frame)
+    except ValueError as exc:  # perception.clouds.PerceptionError: a piece not seen well enough
+        raise PlanningError(str(exc)) from None
+    missing = [n for n in names if n not in obs.parts]
+    if missing:
+        raise PlanningError(f"the camera does not see piece(s) {missing} (sees {sorted(obs.parts)})")
+    if "imaginary" not in ctx.blackboard:
+        ctx.blackboard["imaginary"] = imaginary_shape(asset, seed=ctx.cfg.seed)
+    return replace(obs, parts={n: obs.parts[n] for n in names}, imaginary=ctx.blackboard["imaginary"])
+
+
+def solve_ik_within_limits(ctx, arm: str, X: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray | None:
+    """IK that also respects the trajectory generator's joint margin (a goal it would clamp is no goal)."""
+    q = ctx.solve_ik(arm, X, seed)
+    limits = ctx.cfg.limits
+    if q is None or np.any(q < limits.q_min()) or np.any(q > limits.q_max()):
+        return None
+    return q
+
+
+def move_or_block(ctx, goals: dict[str, np.ndarray], speed: float, still_s: float = 0.3,
+                  settle_max_s: float = 1.5) -> Generator[None, None, bool]:
+    """Move to joint goals; True on arrival, False once the trajectories are done but an arm is held back
+    (blocked by contact) and has stopped moving for `still_s`, or has not arrived `settle_max_s` after."""
+    if not all([ctx.controller.move_to(arm, q, speed) for arm, q in goals.items()]):
+        return False
+    still_since = done_since = None
+    while not all(ctx.controller.arrived(arm, 2e-3) for arm in goals):
+        done_since = (done_since if done_since is not None else ctx.time()) \
+            if all(ctx.controller.traj[arm].finished for arm in goals) else None
+        if done_since is not None and ctx.time() - done_since > settle_max_s:
+            return False
+        done = all(ctx.controller.traj[arm].finished for arm in goals)
+        resting = all(float(np.max(np.abs(ctx.state(arm).dq))) < 0.01 for arm in goals)
+        still_since = (still_since if still_since is not None else ctx.time()) if done and resting else None
+        if still_since is not None and ctx.time() - still_since >= still_s:
+            return False
+        yield
+    return True
+
+
+def log_grasps(ctx, path: str, grasps: list[GraspPose], colour: tuple[int, int, int], length: float = 0.05) -> None:
+    """Draw grasps as approach arrows (ending at the TCP) and x-axis ticks."""
+    if not grasps:
+        return
+    tcp = np.array([g.X_WG[:3, 3] for g in grasps])
+    approach = np.array([g.approach for g in grasps])
+    ctx.recorder.log(f"{path}/approach", rr.Arrows3D(origins=tcp - length * approach, vectors=length * approach,
+                                                    colors=[colour], radii=0.002))
+    ctx.recorder.log(f"{path}/x_axis", rr.Arrows3D(origins=tcp, vectors=0.02 * np.array([g.x_axis for g in grasps]),
+                                                  colors=[(220, 60, 60)], radii=0.001))
+
+
+class PickParams(SkillParams):
+    pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
+    lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
+    grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 60.0
+    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.003
+    max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
+    settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
+    settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
+    hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
+    approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
+
+
+class PickSkill(Skill):
+    """Shared execution; subclasses say where the plan comes from (`planner`)."""
+
+    skill = "pick"
+    impl: ClassVar[str] = ""
+    Params = PickParams
+
+    def planner(self) -> Policy:
+        raise NotImplementedError
+
+    # -- planning ------------------------------------------------------------------------------------
+    def _plan(self, obs: Observation) -> AssemblyPlan:
+        bb = self.ctx.blackboard
+        if PLAN_KEY not in bb:
+            plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
+            bb[PLAN_KEY] = plan
+            bb[OBSERVATION_KEY] = obs
+            bb[PARTS_KEY] = {arm: g.part for arm, g in plan.grasps.items()}
+            for arm, options in plan.candidates.items():
+                log_grasps(self.ctx, f"/world/plan/grasp_candidates/{arm}", options, (240, 200, 60))
+            self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
+        return bb[PLAN_KEY]
+
+    def _choose(self, arm: str, plan: AssemblyPlan) -> tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray] | str:
+        """The next untried candidate with IK solutions for its hover, pre-grasp and grasp poses."""
+        ctx, p = self.ctx, self.params
+        tried = ctx.blackboard.setdefault(TRIED_KEY, {}).setdefault(arm, [])
+        options = plan.candidates.get(arm) or [plan.grasps[arm]]
+        for index, planned in enumerate(options):
+            if index in tried:
+                continue
+            tried.append(index)
+            for grasp in (planned, _flipped(planned)):  # the hand is symmetric: x and -x grasp alike
+                pre = translated(grasp.X_WG, -p.pregrasp_m * grasp.approach)
+                q_pre = solve_ik_within_limits(ctx, arm, pre)
+                q_grasp = None if q_pre is None else solve_ik_within_limits(ctx, arm, grasp.X_WG, q_pre)
+                if q_grasp is None:
+                    continue
+                hover = pre.copy()
+                hover[2, 3] = max(pre[2, 3], ctx.cfg.scene.table.top_z + p.hover_z_m)
+                q_hover = solve_ik_within_limits(ctx, arm, hover, q_pre)
+                if q_hover is not None:
+                    return grasp, q_pre, q_grasp, q_hover
+        return f"{arm}: no reachable grasp candidate left ({len(options)} tried)"
+
+    # -- execution -----------------------------------------------------------------------------------
+    def run(self) -> Run:
+        ctx, p = self.ctx, self.params
+        grasped: dict[str, GraspPose] = ctx.blackboard.setdefault(GRASPED_KEY, {})
+        active = [arm for arm in ctx.arms if arm not in grasped]
+        if not active:
+            return Result.ok("both pieces already held")
+        try:
+            before = yield from self._settled_observation()
+            plan = self._plan(before)
+        except PlanningError as exc:
+            return Result.fail(f"planning: {exc}")
+        chosen: dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] = {}
+        for arm in active:
+            choice = self._choose(arm, plan)
+            if isinstance(choice, str):
+                return Result.fail(choice)
+            chosen[arm] = choice
+        log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
+        ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
+            f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
+        yield from ctx.gripper({arm: (panda.GRIPPER_WIDTH_MAX, None) for arm in active})
+        if not (yield from ctx.move_joints({arm: c[3] for arm, c in chosen.items()}, p.speed)):
+            return Result.fail("hover joint goal outside the joint range")
+        if not (yield from ctx.move_joints({arm: c[1] for arm, c in chosen.items()}, p.speed)):
+            return Result.fail("pre-grasp joint goal outside the joint range")
+        if not (yield from move_or_block(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
+            ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
+        try:
+            reached = observe_parts(ctx)
+        except PlanningError as exc:
+            return Result.fail(f"at the grasp poses: {exc}")
+        failures: dict[str, str | None] = {}
+        for arm in active:
+            part = plan.grasps[arm].part
+            moved = _displacement(before, reached, part)
+            failures[arm] = (f"{arm}: the approach pushed {part!r} by {moved * 100:.1f} cm"
+                             if moved > p.max_disturbance_m else None)
+        yield from ctx.gripper({arm: (0.0, p.grasp_force_n) for arm in active})
+        for arm in active:
+            failures[arm] = failures[arm] or self._gap_problem(arm, "closing")
+            ctx.blackboard.setdefault(TCP_AT_GRASP_KEY, {})[arm] = ctx.tcp_pose(arm)
+        goals = {}
+        for arm in active:
+            lifted = translated(chosen[arm][0].X_WG, np.array([0.0, 0.0, p.lift_m]))
+            q = solve_ik_within_limits(ctx, arm, lifted, chosen[arm][2])
+            goals[arm] = q if q is not None else chosen[arm][1]
+        for arm in active:
+            if failures[arm] is not None:
+                ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+                goals[arm] = chosen[arm][1]  # back to the pre-grasp, open
+        yield from ctx.wait(0.2)
+        yield from move_or_block(ctx, goals, p.speed)
+        for arm in active:
+            if failures[arm] is None:
+                failures[arm] = self._gap_problem(arm, "lifting")
+        for arm in active:
+            if failures[arm] is None:
+                grasped[arm] = chosen[arm][0]
+        bad = {arm: why for arm, why in failures.items() if why is not None}
+        for arm, why in bad.items():
+            ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+            ctx.log(f"pick failed: {why}", "WARN")
+        if bad:
+            if any("pushed" in why for why in bad.values()):  # the plan saw the pieces where they no longer are
+                ctx.blackboard.pop(PLAN_KEY, None)
+                ctx.blackboard.pop(TRIED_KEY, None)
+            return Result.fail("; ".join(bad.values()))
+        return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
+
+    def _settled_observation(self) -> Generator[None, None, Observation]:
+        """An observation once the pieces have come to rest (they settle after being dropped on the table,
+        or after a failed grasp nudged them): two views `settle_s` apart that agree within 2 mm."""
+        ctx, p = self.ctx, self.params
+        obs = observe_parts(ctx)
+        for _ in range(p.settle_checks):
+            yield from ctx.wait(p.settle_s)
+            again = observe_parts(ctx)
+            still = all(_displacement(obs, again, n) < 0.002 for n in again.parts)
+            obs = again
+            if still:
+                break
+        return obs
+
+    def _gap_problem(self, arm: str, when: str) -> str | None:
+        width = self.ctx.state(arm).gripper_width
+        if width < self.params.min_finger_gap_m:
+            return f"{arm}: fingers closed to {width * 1000:.1f} mm after {when}: nothing grasped"
+        return None
+
+
+def _flipped(grasp: GraspPose) -> GraspPose:
+    X = grasp.X_WG.copy()
+    X[:3, :2] = -X[:3, :2]
+    return replace(grasp, X_WG=X)
+
+
+def _displacement(before: Observation, after: Observation, part: str) -> float:
+    """How far the piece's visible surface moved: the median distance of the points seen now to the
+    surface seen before (robust to the gripper hiding part of it, unlike the centroid)."""
+    dist, _ = cKDTree(before.parts[part].points).query(after.parts[part].points)
+    return float(np.median(dist))
+
+
+class HeuristicPick(PickSkill):
+    impl = "heuristic"
+
+    def planner(self) -> Policy:
+        return self.ctx.policy("heuristic")
+
+
+class ServicePick(PickSkill):
+    """The plug-in point of a learned planner: the plan request goes to the inference service."""
+
+    impl = "service"
+
+    def planner(self) -> Policy:
+        return self.ctx.policy("service")
+
+
+class OraclePick(PickSkill):
+    impl = "oracle"
+
+    def planner(self) -> Policy:
+        from skills.policies.oracle import OraclePolicy
+
+        if self.ctx.truth is None or self.ctx.blackboard.get("asset") is None:
+            raise PlanningError("the oracle needs the simulator's ground truth and the scene's asset")
+        bases = {arm.name: np.asarray(arm.base.xyz, dtype=float) for arm in self.ctx.cfg.arms}
+        return OraclePolicy(self.ctx.truth, self.ctx.blackboard["asset"], self.ctx.cfg.scene.table.top_z, bases)

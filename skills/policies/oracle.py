@@ -1,0 +1,195 @@
+"""The oracle planner: grasps, disassembly direction and alignment from the simulator's ground truth (the
+pieces' true poses and meshes). An upper bound for the learned and heuristic planners, and a debugging
+aid: when the oracle fails, the fault is in execution (IK, control, friction), not in perception.
+
+Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
+approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
+material between the pads, nothing where the open fingers or the palm would be, fingertips above the
+table; among those, near the piece's centre of mass (little torque to slip), top-down, and with an
+approach at the alignment pose that points away from the arm's base (reachable)."""
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hw.backend import GroundTruth
+from perception.observation import Observation
+from skills.plan import AssemblyPlan, GraspPose
+from skills.policy import PlanningError, Policy
+
+PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012
+FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
+PALM_HALF_X, PALM_HALF_Y = 0.035, 0.11
+
+
+class OracleParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    samples: int = Field(200, ge=10, le=5000, description="surface points tried as contact points")
+    n_candidates: int = Field(12, ge=1, le=64)
+    lift_m: float = Field(0.25, ge=0.05, le=0.8, description="alignment pose height above the table")
+    table_clearance_m: float = Field(0.004, ge=0.0)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(np.dot(a, b))
+    if s < 1e-9:
+        if c > 0:
+            return np.eye(3)
+        return _rotation(_unit(np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])), np.pi)
+    return _rotation(axis / s, np.arctan2(s, c))
+
+
+def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
+    """In the object frame: the direction piece 1 slides away from piece 0, the middle of the free cone
+    found by `objects.disassembly` (FCL on the true collision parts); the area-weighted mean seam normal
+    of piece 0 when no direction is free within the sampled ones."""
+    from objects.disassembly import feasible_directions
+    from objects.errors import ObjectError
+
+    try:
+        return _unit(feasible_directions(asset, moving=1, n_dirs=n_dirs).central_direction())
+    except ObjectError:
+        pass
+    p0, p1 = asset.pieces[0], asset.pieces[1]
+    mesh0 = p0.mesh()
+    seam = np.asarray(p0.seam_face_mask, dtype=bool)
+    normal = (mesh0.face_normals[seam] * mesh0.area_faces[seam, None]).sum(axis=0) if seam.any() else np.zeros(3)
+    offset = np.asarray(p1.com, float) - np.asarray(p0.com, float)
+    if np.linalg.norm(normal) < 1e-9:
+        return _unit(offset)
+    normal = _unit(normal)
+    return normal if normal @ offset >= 0 else -normal
+
+
+def alignment_rotation(direction: np.ndarray, towards: float) -> np.ndarray:
+    """A rotation taking the object-frame `direction` onto world +-y (`towards`), turned about y so the
+    object's own z axis stays as upright as it can."""
+    base = rotation_between(direction, np.array([0.0, towards, 0.0]))
+    rolls = [_rotation(np.array([0.0, 1.0, 0.0]), a) @ base for a in np.linspace(0, 2 * np.pi, 72, endpoint=False)]
+    return max(rolls, key=lambda R: R[2, 2])
+
+
+def _sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    areas = mesh.area_faces
+    faces = rng.choice(len(areas), size=n, p=areas / areas.sum())
+    u, v = rng.random((2, n))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    tri = mesh.triangles[faces]
+    points = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    return points, mesh.face_normals[faces]
+
+
+class OraclePolicy(Policy):
+    name = "oracle"
+    Params = OracleParams
+
+    def __init__(self, truth: GroundTruth, asset, table_top_z: float = 0.0,
+                 arm_bases: dict[str, np.ndarray] | None = None, params: OracleParams | None = None) -> None:
+        self.truth, self.asset, self.table_top_z = truth, asset, table_top_z
+        self.arm_bases = arm_bases or {}
+        self.params = params or OracleParams()
+
+    def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
+        if len(self.asset.pieces) < 2:
+            raise PlanningError(f"asset {self.asset.id} has fewer than two pieces")
+        poses = self.truth.object_poses()
+        names = (self.asset.pieces[0].name, self.asset.pieces[1].name)
+        d_object = disassembly_direction(self.asset)
+        towards = 1.0 if poses[names[1]][1, 3] >= poses[names[0]][1, 3] else -1.0
+        rotation = alignment_rotation(d_object, towards)
+        centre = (poses[names[0]][:3, 3] + poses[names[1]][:3, 3]) / 2
+        alignment = np.eye(4)
+        alignment[:3, :3] = rotation
+        alignment[:3, 3] = [centre[0], 0.0, self.table_top_z + self.params.lift_m]
+        candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, rng)
+                      for arm, name in zip(arms, names)}
+        return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
+                            disassembly_dir=rotation @ d_object, alignment=alignment,
+                            candidates=candidates, source=self.name)
+
+    def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
+                         rng: np.random.Generator) -> list[GraspPose]:
+        piece = self.asset.piece(part)
+        mesh = piece.mesh()
+        cloud, _ = _sample_surface(mesh, 3000, rng)
+        cloud_w = cloud @ X_WP[:3, :3].T + X_WP[:3, 3]
+        contacts, normals = _sample_surface(mesh, self.params.samples, rng)
+        contacts_w = contacts @ X_WP[:3, :3].T + X_WP[:3, 3]
+        normals_w = normals @ X_WP[:3, :3].T
+        com_w = X_WP[:3, :3] @ np.asarray(piece.com, float) + X_WP[:3, 3]
+        size = float(np.linalg.norm(mesh.extents))
+        scored: list[tuple[float, GraspPose]] = []
+        for contact, normal in zip(contacts_w, normals_w):
+            for approach in self._approaches(normal):
+                x0 = _unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
+                for depth in (0.008, 0.018):
+                    for angle in np.radians(np.arange(0, 180, 30)):
+                        x = _rotation(approach, angle) @ x0
+                        X = np.eye(4)
+                        X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
+                        X[:3, 3] = contact + depth * approach
+                        score = self._score(X, cloud_w, com_w, size, alignment, X_WP, arm)
+                        if score is not None:
+                            scored.append((score, GraspPose(part, X, contact, score)))
+        if not scored:
+            raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers")
+        scored.sort(key=lambda s: -s[0])
+        chosen: list[GraspPose] = []
+        for _, grasp in scored:  # spread the candidates: no two within 1 cm and 20 deg
+            if all(np.linalg.norm(grasp.X_WG[:3, 3] - g.X_WG[:3, 3]) > 0.01
+                   or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen):
+                chosen.append(grasp)
+            if len(chosen) == self.params.n_candidates:
+                break
+        return chosen
+
+    @staticmethod
+    def _approaches(normal: np.ndarray) -> list[np.ndarray]:
+        out = [np.array([0.0, 0.0, -1.0])]
+        if -normal[2] <= 0.0:
+            out.append(_unit(-normal))
+        return out
+
+    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, com_w: np.ndarray, size: float,
+               alignment: np.ndarray, X_WP: np.ndarray, arm: str) -> float | None:
+        R, t = X_WG[:3, :3], X_WG[:3, 3]
+        p = (cloud_w - t) @ R  # piece points in the gripper frame
+        x, y, z = p[:, 0], p[:, 1], p[:, 2]
+        pads = (np.abs(x) <= PAD_HALF_X) & (np.abs(z) <= PAD_HALF_Z)
+        if pads.sum() < 5:
+            return None
+        span_lo, span_hi = y[pads].min(), y[pads].max()
+        if not 0.006 <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
+            return None
+        finger_band = (np.abs(x) <= PAD_HALF_X + 0.002) & (z >= -FINGER_LEN) & (z <= PAD_HALF_Z)
+        if np.any(finger_band & (np.abs(y) >= FINGER_OPEN_HALF - 0.003)):
+            return None  # the open fingers would land on the piece
+        if np.any((z < -FINGER_LEN) & (np.abs(x) <= PALM_HALF_X) & (np.abs(y) <= PALM_HALF_Y)):
+            return None  # the palm would
+        corners = np.array([[sx * PALM_HALF_X, sy * (FINGER_OPEN_HALF + FINGER_THICK), sz]
+                            for sx in (-1, 1) for sy in (-1, 1) for sz in (PAD_HALF_Z, -FINGER_LEN)])
+        if (corners @ R.T + t)[:, 2].min() < self.table_top_z + self.params.table_clearance_m:
+            return None
+        centring = abs(span_hi + span_lo) / 2
+        score = -np.linalg.norm(t - com_w) / size - 2.0 * centring / FINGER_OPEN_HALF - 0.5 * (1 + R[2, 2])
+        # At the alignment pose (no slip assumed) the approach should point away from the arm's base.
+        X_align = alignment @ np.linalg.inv(X_WP) @ X_WG
+        base = self.arm_bases.get(arm)
+        if base is not None:
+            outward = X_align[:3, 3] - base
+            outward[2] = 0.0
+            score += 0.5 * float(X_align[:3, 2] @ _unit(outward))
+        score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
+        return float(score)
