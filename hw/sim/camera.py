@@ -6,6 +6,8 @@ engine in the stepped diagram would have its geometry poses updated at every pla
 of the stepping time). Before a render the twin takes the simulated plant's positions."""
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from pydrake.geometry import (
     ClippingRange,
@@ -18,8 +20,6 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from typing import Callable
-
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
