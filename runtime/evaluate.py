@@ -1,0 +1,154 @@
+"""`runtime eval robot.yaml --episodes N --split novel_instances|novel_categories|train [--out DIR]`:
+N seeded episodes spread over the split's categories (round robin; instance k of a category is its k-th
+instance in the split), run in worker processes (spawn; each builds its own backend), with a progress bar.
+Prints a per-category table of both success metrics (like the paper's Table 1) and a per-phase failure
+breakdown; writes `results.json` ({"episodes": [...], "summary": ...}) and `results.csv`."""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing as mp
+import os
+import time
+from collections import Counter, defaultdict
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+SPLIT_CHOICES = ("novel_instances", "novel_categories", "train")
+CSV_FIELDS = ["seed", "category", "instance", "status", "failed_state", "failed_phase", "reason", "delta_p_m",
+              "delta_q_deg", "bad_contacts", "success_paper", "success_strict", "sim_time", "wall_time", "run_dir"]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    seed: int
+    category: str
+    instance: int
+
+
+def episode_specs(split: str, episodes: int, base_seed: int = 0) -> list[EpisodeSpec]:
+    from objects.categories import NOVEL_CATEGORIES, TRAIN_CATEGORIES
+    from objects.split import instances_in_split
+
+    categories = NOVEL_CATEGORIES if split == "novel_categories" else TRAIN_CATEGORIES
+    per_category = -(-episodes // len(categories))
+    instances = {c: instances_in_split(c, split, per_category) for c in categories}
+    specs = []
+    for k in range(episodes):
+        category = categories[k % len(categories)]
+        specs.append(EpisodeSpec(base_seed + k, category, instances[category][k // len(categories)]))
+    return specs
+
+
+def _run_one(job: tuple[str, list[str], EpisodeSpec, str]) -> dict:
+    """Worker: one episode of `spec` with the config at `config_path` (+ overrides)."""
+    config_path, overrides, spec, out_dir = job
+    from runtime.config import load_config
+    from runtime.episode import run_episode
+
+    cfg = load_config(config_path, [*overrides, f"seed={spec.seed}", f"scene.placement_seed={spec.seed}",
+                                    f"scene.object.category={spec.category}",
+                                    f"scene.object.instance={spec.instance}"])
+    t0 = time.perf_counter()
+    try:
+        v = run_episode(cfg, Path(out_dir)).verdict
+        row = {"status": v.status, "failed_state": v.failed_state, "failed_phase": v.failed_phase,
+               "reason": v.reason, "delta_p_m": v.delta_p_m, "delta_q_deg": v.delta_q_deg,
+               "bad_contacts": v.bad_contacts, "success_paper": bool(v.success_paper),
+               "success_strict": bool(v.success_strict), "sim_time": v.sim_time, "run_dir": v.run_dir}
+    except Exception as exc:  # noqa: BLE001 - one broken episode must not end the evaluation
+        row = {"status": "error", "failed_state": None, "failed_phase": None, "reason": f"{type(exc).__name__}: {exc}",
+               "delta_p_m": None, "delta_q_deg": None, "bad_contacts": [], "success_paper": False,
+               "success_strict": False, "sim_time": 0.0, "run_dir": ""}
+    return {"seed": spec.seed, "category": spec.category, "instance": spec.instance, **row,
+            "wall_time": time.perf_counter() - t0}
+
+
+def summarise(rows: list[dict]) -> dict:
+    by_category: dict[str, list[dict]] = defaultdict(list)
+    for r in rows:
+        by_category[r["category"]].append(r)
+
+    def rates(group: list[dict]) -> dict:
+        n = len(group)
+        return {"episodes": n, "success_paper": sum(r["success_paper"] for r in group) / n if n else 0.0,
+                "success_strict": sum(r["success_strict"] for r in group) / n if n else 0.0}
+
+    failures = Counter(r["failed_phase"] or r["status"] for r in rows if r["status"] != "succeeded")
+    walls = sorted(r["wall_time"] for r in rows)
+    return {"overall": rates(rows), "categories": {c: rates(g) for c, g in sorted(by_category.items())},
+            "failed_phases": dict(failures),
+            "wall_time_median_s": walls[len(walls) // 2] if walls else None}
+
+
+def format_table(summary: dict) -> str:
+    lines = [f"{'category':<18}{'episodes':>9}{'paper':>9}{'strict':>9}", "-" * 45]
+    for name, r in [*summary["categories"].items(), ("ALL", summary["overall"])]:
+        if name == "ALL":
+            lines.append("-" * 45)
+        lines.append(f"{name:<18}{r['episodes']:>9}{100 * r['success_paper']:>8.1f}%{100 * r['success_strict']:>8.1f}%")
+    lines.append("")
+    lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
+                                         or "none"))
+    return "\n".join(lines)
+
+
+def write_results(out: Path, rows: list[dict], summary: dict) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "results.json.tmp"
+    tmp.write_text(json.dumps({"episodes": rows, "summary": summary}, indent=2))
+    tmp.replace(out / "results.json")
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS, extrasaction="ignore")
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({**r, "bad_contacts": ";".join(r["bad_contacts"])})
+
+
+def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out: Path,
+             workers: int | None = None) -> tuple[list[dict], dict]:
+    from tqdm import tqdm
+
+    specs = episode_specs(split, episodes)
+    jobs = [(str(config), list(overrides), s, str(out / "episodes")) for s in specs]
+    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    rows: list[dict] = []
+    with mp.get_context("spawn").Pool(workers, maxtasksperchild=4) as pool:
+        for row in tqdm(pool.imap_unordered(_run_one, jobs), total=len(jobs), desc=f"eval {split}", unit="ep"):
+            rows.append(row)
+    rows.sort(key=lambda r: r["seed"])
+    summary = {"split": split, "config": str(config), "overrides": list(overrides), **summarise(rows)}
+    write_results(out, rows, summary)
+    return rows, summary
+
+
+def cmd_eval(args) -> int:
+    from runtime.config import ConfigError, load_config
+
+    try:
+        load_config(args.config, args.overrides)  # a bad config is an error before any worker starts
+    except ConfigError as exc:
+        print(f"error: {exc}")
+        return 2
+    if args.episodes < 1:
+        print("error: --episodes must be at least 1")
+        return 2
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    out = args.out or Path("runs") / f"eval-{stamp}"
+    _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers)
+    print(format_table(summary))
+    print(f"results: {out / 'results.json'}, {out / 'results.csv'}")
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    p = sub.add_parser("eval", help="run seeded episodes over a split, print the success table")
+    p.add_argument("config", type=Path)
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--split", choices=SPLIT_CHOICES, default="novel_instances")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/eval-<stamp>)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: the core count)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
+    p.set_defaults(func=cmd_eval)
