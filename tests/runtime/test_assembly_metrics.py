@@ -1,0 +1,97 @@
+"""The verdict's metrics from known poses and contacts."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from hw.backend import Contact, GroundTruth
+from runtime.assembly_metrics import assembly_metrics, contact_problems, object_size, relative_error
+
+PARTS = {"left": "piece_0", "right": "piece_1"}
+
+
+@dataclass
+class _Piece:
+    name: str
+    box: trimesh.Trimesh
+
+    def mesh(self) -> trimesh.Trimesh:
+        return self.box
+
+
+@dataclass
+class _Asset:
+    pieces: tuple
+
+
+class _KnownTruth(GroundTruth):
+    """Fixed poses and contacts, as the sim would report them."""
+
+    def __init__(self, poses, contacts):
+        self._poses, self._contacts = poses, contacts
+
+    def object_poses(self):
+        return self._poses
+
+    def contacts(self):
+        return self._contacts
+
+    def body_pose(self, body):
+        raise KeyError(body)
+
+
+def _pose(rotvec_deg=(0, 0, 0), xyz=(0, 0, 0)) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = Rotation.from_rotvec(np.radians(rotvec_deg)).as_matrix()
+    X[:3, 3] = xyz
+    return X
+
+
+def _asset() -> _Asset:
+    a = trimesh.creation.box(extents=(0.1, 0.05, 0.2))
+    return _Asset((_Piece("piece_0", a), _Piece("piece_1", a.copy())))
+
+
+def test_relative_error_of_known_poses():
+    dp, dq = relative_error(_pose(xyz=(0.1, 0.2, 0.3)), _pose((0, 0, 25), (0.1, 0.2, 0.34)))
+    assert np.isclose(dp, 0.04) and np.isclose(dq, 25.0)
+    assert relative_error(_pose(), _pose()) == (0.0, 0.0)
+
+
+def test_object_size_is_the_largest_side():
+    assert np.isclose(object_size(_asset()), 0.2)
+
+
+def test_assembled_pieces_succeed_both_ways():
+    truth = _KnownTruth({"piece_0": _pose(xyz=(0, 0, 0.3)), "piece_1": _pose((0, 4, 0), (0.005, 0, 0.3))}, [])
+    m = assembly_metrics(truth, _asset(), PARTS)
+    assert m.success_paper and m.success_strict
+    assert np.isclose(m.delta_p_m, 0.005) and np.isclose(m.delta_q_deg, 4.0)
+
+
+def test_paper_threshold_scales_with_the_object():
+    # 5 cm apart: half the object's 20 cm size passes the paper's test, not the strict 1 cm.
+    truth = _KnownTruth({"piece_0": _pose(), "piece_1": _pose(xyz=(0.05, 0, 0))}, [])
+    m = assembly_metrics(truth, _asset(), PARTS)
+    assert m.success_paper and not m.success_strict
+    far = _KnownTruth({"piece_0": _pose(), "piece_1": _pose(xyz=(0.11, 0, 0))}, [])
+    assert not assembly_metrics(far, _asset(), PARTS).success_paper
+    turned = _KnownTruth({"piece_0": _pose(), "piece_1": _pose((31, 0, 0))}, [])
+    assert not assembly_metrics(turned, _asset(), PARTS).success_paper
+
+
+def test_bad_contacts():
+    contacts = [Contact("left/panda_leftfinger", "piece_0", 5.0),  # its own piece: fine
+                Contact("piece_1", "right/panda_rightfinger", 5.0),  # its own piece: fine
+                Contact("left/panda_hand", "piece_1", 2.0),  # the other piece: bad
+                Contact("piece_0", "piece_1", 3.0)]
+    bad, robots = contact_problems(contacts, PARTS)
+    assert bad == ["left:left/panda_hand-piece_1"] and not robots
+    bad, robots = contact_problems([Contact("left/panda_leftfinger", "right/panda_hand", 1.0)], PARTS)
+    assert robots and bad == ["left/panda_leftfinger-right/panda_hand"]
+    truth = _KnownTruth({"piece_0": _pose(), "piece_1": _pose()}, contacts)
+    m = assembly_metrics(truth, _asset(), PARTS)
+    assert not m.success_paper and not m.success_strict

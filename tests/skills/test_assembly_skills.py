@@ -1,0 +1,46 @@
+"""The assembly skills on the real sim with a box broken in two: the oracle assembles it; a grasp that
+can never pass its check takes the retry path with a new candidate each time; a timeout ends the episode
+naming the phase."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from runtime.config import load_config
+from runtime.episode import run_episode
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run(overrides: list[str], tmp_path: Path, extra: list[str]):
+    cfg = load_config(ROOT / "robot.yaml", [*overrides, *extra])
+    return run_episode(cfg, tmp_path).verdict
+
+
+def test_oracle_picks_aligns_and_assembles_the_box(box_overrides, tmp_path):
+    v = _run(box_overrides, tmp_path, [])
+    states = [t["state"] for t in v.transitions if t["outcome"] == "succeeded"]
+    assert states == ["pick", "align", "assemble"], v.transitions
+    assert v.status == "succeeded"
+    assert v.delta_p_m is not None and v.delta_p_m < 0.03, v.delta_p_m
+    assert v.delta_q_deg < 15.0, v.delta_q_deg
+    assert v.success_paper
+
+
+def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
+    # A finger gap the 5 cm box can never leave: every grasp check fails, every retry tries again.
+    v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.049", "task.states.pick.retries=2",
+                                    "task.states.pick.timeout_s=12"])
+    picks = [t for t in v.transitions if t["state"] == "pick"]
+    assert [t["attempt"] for t in picks] == [0, 1, 2]
+    assert [t["target"] for t in picks] == ["pick", "pick", "fail"]
+    assert all("nothing grasped" in t["reason"] for t in picks), picks
+    assert v.status == "failed" and v.failed_phase == "pick"
+    assert not v.success_paper and not v.success_strict
+
+
+def test_a_timeout_ends_the_episode_in_its_phase(box_overrides, tmp_path):
+    v = _run(box_overrides, tmp_path, ["task.states.pick.timeout_s=0.5", "task.states.pick.retries=0"])
+    assert v.status == "failed"
+    assert v.failed_state == "pick" and v.failed_phase == "pick"
+    assert v.transitions[-1]["outcome"] == "timed_out"
+    assert "timed out" in v.reason

@@ -1,0 +1,44 @@
+"""Implementations are chosen in robot.yaml: swapping one changes the class that runs, a user's own is
+named by its import path, and a parameter typo is a config error naming the field."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from runtime.config import ConfigError, load_config
+from skills.align import HeuristicAlign, OracleAlign
+from skills.assemble import OracleAssemble
+from skills.pick import HeuristicPick, OraclePick, ServicePick
+from skills.registry import UnknownSkill, resolve
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_swapping_the_implementation_changes_the_class():
+    assert resolve("pick", "heuristic") is HeuristicPick
+    assert resolve("pick", "oracle") is OraclePick
+    assert resolve("pick", "service") is ServicePick
+    assert resolve("align", "oracle") is OracleAlign and resolve("align", "heuristic") is HeuristicAlign
+    assert resolve("assemble", "oracle") is OracleAssemble
+
+
+def test_config_picks_the_named_implementation():
+    for impl, cls in (("heuristic", HeuristicPick), ("oracle", OraclePick)):
+        cfg = load_config(ROOT / "robot.yaml", [f"task.states.pick.impl={impl}"])
+        st = cfg.task.states["pick"]
+        assert resolve(st.skill, st.impl) is cls
+
+
+def test_user_implementation_by_import_path():
+    cfg = load_config(ROOT / "robot.yaml", ["task.states.pick.impl=skills.pick:OraclePick"])
+    st = cfg.task.states["pick"]
+    assert resolve(st.skill, st.impl) is OraclePick
+    with pytest.raises(UnknownSkill, match="implements skill 'align', not 'pick'"):
+        resolve("pick", "skills.align:OracleAlign")
+
+
+def test_parameter_typo_is_an_error_naming_the_field():
+    with pytest.raises(ConfigError) as err:
+        load_config(ROOT / "robot.yaml", ["task.states.align.params.gap_mm=0.05"])
+    assert "task.states.align.params.gap_mm" in str(err.value)
