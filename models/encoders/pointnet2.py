@@ -14,8 +14,9 @@ from torch import nn
 
 @dataclass(frozen=True)
 class SamplingConfig:
-    npoints: tuple[int, ...] = (512, 128, 32)
-    radii: tuple[float, ...] = (0.02, 0.05, 0.12)  # metres
+    # CPU defaults (the reference: 1024/256/64/16 points, radii 0.1/0.2/0.4/0.8 in its scaled scene)
+    npoints: tuple[int, ...] = (256, 64, 16)
+    radii: tuple[float, ...] = (0.025, 0.06, 0.15)  # metres, for objects of 10-30 cm
     nsample: int = 32
 
     def __post_init__(self) -> None:
