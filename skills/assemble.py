@@ -53,13 +53,21 @@ class AssembleSkill(Skill):
         ctx.recorder.log("/world/plan/assembly_motion", rr.Arrows3D(
             origins=[start[a][:3, 3] for a in ctx.arms],
             vectors=[final[a][:3, 3] - start[a][:3, 3] for a in ctx.arms], colors=[(255, 0, 255)], radii=0.002))
-        tau0 = {arm: self._tau(arm) for arm in ctx.arms}
+        # tau_ext chatters with the finger contacts: compare low-passed values to a low-passed baseline.
+        filtered = {arm: self._tau(arm) for arm in ctx.arms}
+        for _ in range(50):
+            for arm in ctx.arms:
+                filtered[arm] = 0.95 * filtered[arm] + 0.05 * self._tau(arm)
+            yield
+        tau0 = dict(filtered)
         t0 = ctx.time()
         seeds = {arm: ctx.state(arm).q for arm in ctx.arms}
         next_goal_at, reason = t0, ""
         while True:
             now = ctx.time()
-            felt = {arm: float(np.max(np.abs(self._tau(arm) - tau0[arm]))) for arm in ctx.arms}
+            for arm in ctx.arms:
+                filtered[arm] = 0.95 * filtered[arm] + 0.05 * self._tau(arm)
+            felt = {arm: float(np.max(np.abs(filtered[arm] - tau0[arm]))) for arm in ctx.arms}
             touching = [arm for arm, f in felt.items() if f > p.contact_torque_nm]
             if touching:
                 reason = f"contact felt by {', '.join(touching)} ({max(felt.values()):.1f} N*m)"

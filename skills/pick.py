@@ -120,6 +120,16 @@ def move_or_block(ctx, goals: dict[str, np.ndarray], speed: float, still_s: floa
     return True
 
 
+def close_gripper(ctx, arms: list[str], force: float, max_s: float = 1.0) -> Generator[None, None, None]:
+    """Close on the piece with a force limit; done when the fingers stop, or after `max_s` (a squeezed
+    piece can keep the fingers trembling above any speed threshold)."""
+    t0 = ctx.time()
+    for arm in arms:
+        ctx.controller.set_gripper(arm, 0.0, force)
+    yield from ctx.wait(max_s, until=lambda: ctx.time() > t0 + 0.15 and
+                        all(abs(ctx.state(a).gripper_speed) < 5e-3 for a in arms))
+
+
 def log_grasps(ctx, path: str, grasps: list[GraspPose], colour: tuple[int, int, int], length: float = 0.05) -> None:
     """Draw grasps as approach arrows (ending at the TCP) and x-axis ticks."""
     if not grasps:
@@ -228,7 +238,7 @@ class PickSkill(Skill):
             moved = _displacement(before, reached, part)
             failures[arm] = (f"{arm}: the approach pushed {part!r} by {moved * 100:.1f} cm"
                              if moved > p.max_disturbance_m else None)
-        yield from ctx.gripper({arm: (0.0, p.grasp_force_n) for arm in active})
+        yield from close_gripper(ctx, active, p.grasp_force_n)
         for arm in active:
             failures[arm] = failures[arm] or self._gap_problem(arm, "closing")
             ctx.blackboard.setdefault(TCP_AT_GRASP_KEY, {})[arm] = ctx.tcp_pose(arm)
