@@ -32,9 +32,10 @@ def test_biaffordance_overfits_a_tiny_batch():
         opt.zero_grad()
         loss["total"].backward()
         opt.step()
-    last = float(np.mean([float(model.loss(batch)["total"]) for _ in range(3)]))
+    with torch.no_grad():
+        last = float(np.mean([float(model.loss(batch)["total"]) for _ in range(3)]))
+        critic = model.loss(batch)["critic2"]
     assert last < first / 10, (first, last)
-    critic = model.loss(batch)["critic2"]
     assert float(critic) < 0.6  # the critic learns the outcomes too (BCE of chance is 0.69)
 
 
