@@ -84,4 +84,4 @@ def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], where
         if t.shape != weights[name].shape:
             raise CheckpointError(f"{where}: architecture mismatch at {name}: checkpoint has "
                                   f"{tuple(weights[name].shape)}, the model expects {tuple(t.shape)}")
-    model.load_state_dict(weights)
+    model.load_state_dict(weights)  # copies into the model's own device

@@ -35,7 +35,7 @@ def _train(args: argparse.Namespace) -> int:
     from models.training_jobs import affordance_trainer, shape_trainer
 
     config = TrainConfig(steps=args.steps, seed=args.seed, batch_size=args.batch_size, val_every=args.val_every,
-                         checkpoint_every=args.checkpoint_every, threads=args.threads)
+                         checkpoint_every=args.checkpoint_every, threads=args.threads, device=args.device)
     out = Path(args.out)
     if args.what == "disassembly":
         trainer = shape_trainer(PairSet.load(_pairs_path(Path(args.data))), out, config)
@@ -83,6 +83,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--val-every", type=int, default=100)
     train.add_argument("--checkpoint-every", type=int, default=100)
     train.add_argument("--threads", type=int, default=2)
+    train.add_argument("--device", default="cpu", help="torch device to train on (cpu, cuda, ...)")
     train.add_argument("--resume", action="store_true")
     train.set_defaults(func=_train)
     build = subparsers.add_parser("build-pairs", help="disassembly training pairs from the objects package")

@@ -66,14 +66,14 @@ def minimal_rotation(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     c = (a * b).sum(-1)
     anti = c < -1.0 + 1e-6
     if anti.any():
-        helper = torch.where((a[..., :1].abs() < 0.9), torch.tensor([1.0, 0.0, 0.0], dtype=a.dtype),
-                             torch.tensor([0.0, 1.0, 0.0], dtype=a.dtype))
+        helper = torch.where((a[..., :1].abs() < 0.9), torch.tensor([1.0, 0.0, 0.0], dtype=a.dtype, device=a.device),
+                             torch.tensor([0.0, 1.0, 0.0], dtype=a.dtype, device=a.device))
         axis = F.normalize(torch.cross(a, helper, dim=-1), dim=-1)
         v = torch.where(anti[..., None], axis, v)
-    K = torch.zeros(*a.shape[:-1], 3, 3, dtype=a.dtype)
+    K = torch.zeros(*a.shape[:-1], 3, 3, dtype=a.dtype, device=a.device)
     K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
     K = K - K.transpose(-1, -2)
-    eye = torch.eye(3, dtype=a.dtype).expand_as(K)
+    eye = torch.eye(3, dtype=a.dtype, device=a.device).expand_as(K)
     # 1/(1+c) is singular at c=-1; there R = I + 2 K_axis^2 (a rotation by pi).
     scale = torch.where(anti, torch.full_like(c, 2.0), 1.0 / (1.0 + c).clamp_min(1e-12))
     return eye + torch.where(anti[..., None, None], torch.zeros_like(K), K) + (K @ K) * scale[..., None, None]

@@ -56,15 +56,17 @@ def _flags(n1: int, n2: int) -> torch.Tensor:
 class LearnedPolicy(Policy):
     name = "learned"
 
-    def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None):
-        self.shape_model = shape_model.eval()
-        self.affordance = affordance.eval()
+    def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None,
+                 device: str = "cpu"):
+        self.device = torch.device(device)
+        self.shape_model = shape_model.eval().to(self.device)
+        self.affordance = affordance.eval().to(self.device)
         self.threads = threads
 
     @classmethod
-    def from_checkpoints(cls, directory: Path | str, threads: int | None = None) -> "LearnedPolicy":
+    def from_checkpoints(cls, directory: Path | str, threads: int | None = None, device: str = "cpu") -> "LearnedPolicy":
         directory = Path(directory)
-        return cls(load_shape_model(directory), load_affordance(directory), threads)
+        return cls(load_shape_model(directory), load_affordance(directory), threads, device)
 
     @torch.no_grad()
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
@@ -83,12 +85,12 @@ class LearnedPolicy(Policy):
         sm, af = self.shape_model.config, self.affordance.config
         n_img = sm.disassembly.points_per_part
         half = sm.scene_points // 2
-        part1 = _resample(obs.imaginary[names[0]], n_img, g).unsqueeze(0)
-        part2 = _resample(obs.imaginary[names[1]], n_img, g).unsqueeze(0)
-        scene = torch.cat([_resample(obs.parts[n].points, half, g) for n in names]).unsqueeze(0)
-        flags = _flags(half, half)
-        target_src = torch.cat([_resample(obs.imaginary[n], half, g)
-                                for n in names]).unsqueeze(0)
+        dev = self.device
+        part1 = _resample(obs.imaginary[names[0]], n_img, g).unsqueeze(0).to(dev)
+        part2 = _resample(obs.imaginary[names[1]], n_img, g).unsqueeze(0).to(dev)
+        scene = torch.cat([_resample(obs.parts[n].points, half, g) for n in names]).unsqueeze(0).to(dev)
+        flags = _flags(half, half).to(dev)
+        target_src = torch.cat([_resample(obs.imaginary[n], half, g) for n in names]).unsqueeze(0).to(dev)
         centroid = scene.mean(1)
         shared = (sm.transformation.scene.sampling == af.scene.sampling == af.target.sampling
                   and target_src.shape[1] == scene.shape[1])
@@ -119,13 +121,14 @@ class LearnedPolicy(Policy):
         grasps, maps = {}, {}
         for arm, name, action, offset in ((arms[0], names[0], a1, 0), (arms[1], names[1], a2, half)):
             X = np.eye(4)
-            X[:3, :3] = gripper_rotation(action.orientation).double().numpy()
-            contact = scene[0, action.index].double().numpy()
+            X[:3, :3] = gripper_rotation(action.orientation).double().cpu().numpy()
+            contact = scene[0, action.index].double().cpu().numpy()
             X[:3, 3] = contact
             grasps[arm] = GraspPose(part=name, X_WG=X, contact_point=contact, score=action.critic)
-            maps[name] = self._map_to_cloud(obs.parts[name].points, scene[0, offset:offset + half],
-                                            action.affordance[offset:offset + half])
-        return AssemblyPlan(grasps=grasps, disassembly_dir=v_world.double().numpy(), alignment=M.double().numpy(),
+            maps[name] = self._map_to_cloud(obs.parts[name].points, scene[0, offset:offset + half].cpu(),
+                                            action.affordance[offset:offset + half].cpu())
+        return AssemblyPlan(grasps=grasps, disassembly_dir=v_world.double().cpu().numpy(),
+                            alignment=M.double().cpu().numpy(),
                             affordance=maps, source=self.name)
 
     @staticmethod

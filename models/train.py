@@ -3,6 +3,7 @@ run exactly), Adam + StepLR, a tqdm bar, periodic validation, checkpoints with a
 curves in a Rerun recording and a PNG."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -28,6 +29,13 @@ class TrainConfig:
     checkpoint_every: int = 100
     seed: int = 0
     threads: int = 2
+    device: str = "cpu"  # batches are built on the CPU and moved here
+
+
+def to_device(batch, device: torch.device):
+    """A dataclass batch with every tensor field moved to `device`."""
+    return dataclasses.replace(batch, **{f.name: getattr(batch, f.name).to(device) for f in dataclasses.fields(batch)
+                                         if isinstance(getattr(batch, f.name), torch.Tensor)})
 
 
 def step_seed(seed: int, step: int) -> int:
@@ -50,6 +58,8 @@ class Trainer:
         torch.use_deterministic_algorithms(True, warn_only=True)
         out = Path(self.out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        device = torch.device(self.config.device)
+        self.model.to(device)
         opt = torch.optim.Adam(self.model.parameters(), lr=self.config.lr, weight_decay=self.config.weight_decay)
         sched = torch.optim.lr_scheduler.StepLR(opt, self.config.lr_step, self.config.lr_gamma)
         history: list[dict] = []
@@ -62,6 +72,7 @@ class Trainer:
                                  f"resuming with {self.data['hash']}")
             state = load_state(out, self.kind)
             load_weights(self.model, state["model"], str(out / f"{self.kind}.pt"))
+            self.model.to(device)
             opt.load_state_dict(state["optimizer"])
             sched.load_state_dict(state["scheduler"])
             start, history, metrics = state["step"], state["history"], manifest.get("metrics", {})
@@ -71,7 +82,8 @@ class Trainer:
             self.model.train()
             seed = step_seed(self.config.seed, step)
             torch.manual_seed(seed)
-            batch = self.make_batch(step, torch.Generator().manual_seed(seed), np.random.default_rng(seed))
+            batch = to_device(self.make_batch(step, torch.Generator().manual_seed(seed), np.random.default_rng(seed)),
+                              device)
             losses = self.model.loss(batch)
             opt.zero_grad()
             losses["total"].backward()

@@ -13,7 +13,7 @@ from models.data.pairs import PairSet, SceneSettings, direction_feasible, make_s
 from models.geometry import geodesic_angle
 from models.predictors.affordance import AffordanceConfig, BiAffordance
 from models.predictors.shape_model import ShapeModel, ShapeModelConfig
-from models.train import TrainConfig, Trainer
+from models.train import TrainConfig, Trainer, to_device
 
 
 def split_pairs(pairs: PairSet, val_fraction: float, seed: int) -> tuple[PairSet, PairSet]:
@@ -33,10 +33,10 @@ def evaluate_shape_model(model: ShapeModel, pairs: PairSet, settings: SceneSetti
     feasible, rot, trans = [], [], []
     for _ in range(rotations):
         index = np.arange(len(pairs))
-        batch = make_shape_batch(pairs, index, settings, g)
+        batch = to_device(make_shape_batch(pairs, index, settings, g), next(model.parameters()).device)
         pred = model.predict(batch.part1, batch.part2, batch.scene, batch.scene_flags)
         for b, i in enumerate(index):  # back to the object frame: S = Q x
-            d_obj = batch.Q[b].double().numpy().T @ pred.direction[b].double().numpy()
+            d_obj = batch.Q[b].double().cpu().numpy().T @ pred.direction[b].double().cpu().numpy()
             feasible.append(direction_feasible(pairs, int(i), d_obj))
         rot.append(torch.rad2deg(geodesic_angle(pred.transformation.R, batch.R_gt)))
         trans.append((pred.transformation.t - batch.t_gt).norm(dim=-1))
@@ -67,7 +67,8 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
     model.eval()
     if not records:
         return {}
-    batch = make_affordance_batch(records, settings, np.random.default_rng(seed))
+    batch = to_device(make_affordance_batch(records, settings, np.random.default_rng(seed)),
+                      next(model.parameters()).device)
     ctx = model.encode(batch.scene, batch.scene_flags, batch.target, batch.target_flags, batch.direction)
     g1 = model.g1_feature(ctx, batch.p1, batch.r1)
     c2 = model.cond2(ctx, batch.p2, g1)

@@ -96,8 +96,9 @@ class ActorCVAE(nn.Module):
         return gripper_orientation_6d(gripper_rotation(self.dec(torch.cat([cond, z], -1))))
 
     def sample(self, cond: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        z = torch.randn(cond.shape[0], self.z_dim, generator=generator, dtype=cond.dtype)
-        return self.decode(cond, z)
+        z = torch.randn(cond.shape[0], self.z_dim, generator=generator, dtype=cond.dtype,
+                        device=generator.device if generator is not None else cond.device)
+        return self.decode(cond, z.to(cond.device))
 
     def loss(self, cond: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
         mu, logvar = self.gauss(self.enc(torch.cat([cond, self.embed(r)], -1)))
@@ -204,7 +205,7 @@ class BiAffordance(nn.Module):
             aff2_target = self._sampled_score(2, c2d, c.target_samples, c.target_topk)
             # critic1: affordance2's best points on part 2, each scored by actor2 samples + critic2
             n_pts = ctx.points.shape[1]
-            all_idx = torch.arange(n_pts).expand(c1.shape[0], n_pts)
+            all_idx = torch.arange(n_pts, device=c1.device).expand(c1.shape[0], n_pts)
             aff2_map = self.affordance2(self.cond2(ctx, all_idx, g1d)).squeeze(-1)
             aff2_map = torch.where(batch.scene_flags[..., 1] > 0.5, aff2_map, torch.full_like(aff2_map, -1.0))
             best = aff2_map.topk(min(c.critic1_points, n_pts), dim=-1).indices  # (B, P)
@@ -238,17 +239,17 @@ class BiAffordance(nn.Module):
         scores = aff_head(cond_fn(candidates.unsqueeze(0))).squeeze(-1)[0]  # (P,)
         n_top = max(1, int(round(c.top_fraction * candidates.numel())))
         top = scores.topk(n_top).indices
-        pick = top[torch.randperm(n_top, generator=generator)[:c.infer_points]]
+        pick = top[torch.randperm(n_top, generator=generator, device=generator.device)[:c.infer_points].to(top.device)]
         points = candidates[pick]  # (p,)
         cond = cond_fn(points.unsqueeze(0))[0]  # (p, W)
         cond = cond.repeat_interleave(c.infer_samples, 0)  # (p * s, W)
-        z = torch.randn(cond.shape[0], c.z_dim, generator=generator, dtype=cond.dtype)
-        r = actor.decode(cond, z)
+        z = torch.randn(cond.shape[0], c.z_dim, generator=generator, dtype=cond.dtype, device=generator.device)
+        r = actor.decode(cond, z.to(cond.device))
         critic = self.critic(which, cond, r)
         n_best = max(1, int(round(c.top_fraction * critic.numel())))
         best = critic.topk(n_best).indices
-        choice = best[torch.randint(n_best, (1,), generator=generator)].squeeze(0)
-        full = torch.zeros(part_mask.shape[1], dtype=scores.dtype)
+        choice = best[torch.randint(n_best, (1,), generator=generator, device=generator.device).to(best.device)].squeeze(0)
+        full = torch.zeros(part_mask.shape[1], dtype=scores.dtype, device=scores.device)
         full[candidates] = scores
         return GripperAction(points.repeat_interleave(c.infer_samples)[choice], r[choice], float(critic[choice]), full)
 

@@ -101,5 +101,6 @@ class DisassemblyPredictor(nn.Module):
     def predict(self, feats: ShapeFeatures, z: torch.Tensor | None = None) -> torch.Tensor:
         """Unit directions (B, 3); z = 0 (the reference's inference) unless given."""
         if z is None:
-            z = torch.zeros(feats.invariant.shape[0], self.config.z_dim, dtype=feats.invariant.dtype)
+            z = torch.zeros(feats.invariant.shape[0], self.config.z_dim, dtype=feats.invariant.dtype,
+                            device=feats.invariant.device)
         return F.normalize(self.decode(feats, z), dim=-1)

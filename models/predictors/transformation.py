@@ -45,7 +45,7 @@ class Transformation:
 
     def matrix(self, centroid: torch.Tensor) -> torch.Tensor:
         """(B, 4, 4) M with M @ [x; 1] the aligned world position of a point x of S."""
-        M = torch.zeros(self.R.shape[0], 4, 4, dtype=self.R.dtype)
+        M = torch.zeros(self.R.shape[0], 4, 4, dtype=self.R.dtype, device=self.R.device)
         M[:, :3, :3] = self.R
         M[:, :3, 3] = self.t - (self.R @ centroid.unsqueeze(-1)).squeeze(-1)
         M[:, 3, 3] = 1.0
@@ -105,5 +105,5 @@ class TransformationPredictor(nn.Module):
     def predict(self, feats: ShapeFeatures, cond: torch.Tensor, scene_centroid: torch.Tensor,
                 direction: torch.Tensor, z: torch.Tensor | None = None) -> Transformation:
         if z is None:
-            z = torch.zeros(cond.shape[0], self.config.z_dim, dtype=cond.dtype)
+            z = torch.zeros(cond.shape[0], self.config.z_dim, dtype=cond.dtype, device=cond.device)
         return self.decode(feats, cond, z, scene_centroid, direction)
