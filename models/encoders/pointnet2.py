@@ -94,10 +94,14 @@ def build_hierarchy(xyz: torch.Tensor, config: SamplingConfig) -> Hierarchy:
     return Hierarchy(xyz, tuple(levels))
 
 
+def slice_hierarchy(h: Hierarchy, start: int, stop: int) -> Hierarchy:
+    """Batch elements start..stop-1."""
+    return Hierarchy(h.xyz[start:stop], tuple(Level(lv.xyz[start:stop], lv.groups[start:stop]) for lv in h.levels))
+
+
 def split_hierarchy(h: Hierarchy) -> list[Hierarchy]:
     """One Hierarchy per batch element."""
-    return [Hierarchy(h.xyz[i:i + 1], tuple(Level(lv.xyz[i:i + 1], lv.groups[i:i + 1]) for lv in h.levels))
-            for i in range(h.xyz.shape[0])]
+    return [slice_hierarchy(h, i, i + 1) for i in range(h.xyz.shape[0])]
 
 
 def transform_hierarchy(h: Hierarchy, R: torch.Tensor, t: torch.Tensor) -> Hierarchy:

@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from models.encoders.pointnet2 import (Hierarchy, PointNet2Config, PointNet2Encoder, SamplingConfig,
-                                       build_hierarchy)
+                                       build_hierarchy, slice_hierarchy)
 from models.geometry import geodesic_angle, gripper_orientation_6d, gripper_rotation
 from models.predictors.common import GaussianHead, kl_divergence, mlp, reparameterise
 
@@ -145,10 +145,16 @@ class BiAffordance(nn.Module):
         """Hierarchies, if given, must be built on the clouds centred on the scene's centroid."""
         centroid = scene.mean(1, keepdim=True)
         coords = scene - centroid
+        c = self.config
+        if scene_hierarchy is None and target_hierarchy is None and c.scene.sampling == c.target.sampling \
+                and scene.shape == target.shape:  # one batched FPS loop for both clouds
+            B = scene.shape[0]
+            both = build_hierarchy(torch.cat([coords, target - centroid]), c.scene.sampling)
+            scene_hierarchy, target_hierarchy = slice_hierarchy(both, 0, B), slice_hierarchy(both, B, 2 * B)
         if scene_hierarchy is None:
-            scene_hierarchy = build_hierarchy(coords, self.config.scene.sampling)
+            scene_hierarchy = build_hierarchy(coords, c.scene.sampling)
         if target_hierarchy is None:
-            target_hierarchy = build_hierarchy(target - centroid, self.config.target.sampling)
+            target_hierarchy = build_hierarchy(target - centroid, c.target.sampling)
         points, _ = self.scene_backbone.point_features(scene_hierarchy, scene_flags)
         g = self.target_encoder.global_feature(target_hierarchy, target_flags)
         offset = target.mean(1) - centroid.squeeze(1)
