@@ -66,6 +66,37 @@ def _set_inertial(link: ET.Element, mass: float, com: tuple, inertia: tuple) -> 
     link.insert(0, inertial)
 
 
+# Fingertip pads as a grid of small spheres (finger frame of the left finger; the right finger's geometry
+# is the same turned by pi about z). With point contact a convex finger touches a piece at ONE point, so
+# the two fingers hold it on a single line about which it pivots freely under its own weight; several
+# pad points per finger give the grip torsional friction, as a real pad's contact area does.
+PAD_SPHERE_RADIUS_M = 0.002
+PAD_SPHERES_XZ = tuple((x, z) for x in (-0.007, 0.0, 0.007) for z in (0.038, 0.0455, 0.053))
+# The rest of the finger, recessed behind the pad surface (y = 0 is the pad's contact plane).
+FINGER_BODY_BOX = ((0.0, 0.0145, 0.027), (0.021, 0.023, 0.054))  # centre, size
+
+
+def _finger_collisions(link: ET.Element, yaw: str) -> None:
+    for collision in link.findall("collision"):
+        link.remove(collision)
+
+    def add(xyz: tuple[float, float, float], shape: str, **attrs: str) -> None:
+        col = ET.SubElement(link, "collision")
+        ET.SubElement(col, "origin", rpy=f"0 0 {yaw}", xyz=" ".join(map(repr, _yawed(xyz, yaw))))
+        ET.SubElement(ET.SubElement(col, "geometry"), shape, **attrs)
+
+    for x, z in PAD_SPHERES_XZ:
+        add((x, PAD_SPHERE_RADIUS_M, z), "sphere", radius=repr(PAD_SPHERE_RADIUS_M))
+    centre, size = FINGER_BODY_BOX
+    add(centre, "box", size=" ".join(map(repr, size)))
+
+
+def _yawed(xyz: tuple[float, float, float], yaw: str) -> tuple[float, float, float]:
+    """The point turned by `yaw` (0 or pi) about z: the right finger mirrors the left one."""
+    x, y, z = xyz
+    return (x, y, z) if float(yaw) == 0.0 else (-x, -y, z)
+
+
 def _set_limit(joint: ET.Element, lower: float, upper: float, velocity: float, effort: float) -> None:
     limit = joint.find("limit")
     assert limit is not None, f"joint {joint.get('name')} has no <limit>"
@@ -91,6 +122,8 @@ def panda_urdf(name: str) -> str:
             if mesh is not None and "/visual/" in mesh.get("filename", ""):
                 for material in visual.findall("material"):
                     visual.remove(material)
+    _finger_collisions(links["panda_leftfinger"], "0")
+    _finger_collisions(links["panda_rightfinger"], "3.14159265359")
     joints = {joint.get("name"): joint for joint in root.findall("joint")}
     for i, joint_name in enumerate(ARM_JOINTS):
         joint = joints[joint_name]

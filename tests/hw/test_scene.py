@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from hw.panda.model import add_panda
+from hw.panda.model import PAD_SPHERES_XZ, add_panda
 from hw.sim.bodies import add_free_body
 from hw.sim.scene import add_table, set_friction
 from runtime.config.schema import TableConfig
@@ -21,7 +21,9 @@ def test_friction_reaches_every_proximity_geometry_and_the_table_top_is_at_top_z
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     proximity = [g for g in inspector.GetAllGeometryIds() if inspector.GetProximityProperties(g) is not None]
-    assert changed == len(proximity) == 11 + 1 + 2  # 11 Panda links, the table, the box's two convex halves
+    finger = len(PAD_SPHERES_XZ) + 1  # pad spheres and the finger's body box
+    # 9 Panda links with one hull each, 2 fingers, the table, the box's two convex halves
+    assert changed == len(proximity) == 9 + 2 * finger + 1 + 2
     for gid in proximity:
         mu = inspector.GetProximityProperties(gid).GetProperty("material", "coulomb_friction")
         assert (mu.static_friction(), mu.dynamic_friction()) == (0.8, 0.8)
