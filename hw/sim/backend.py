@@ -83,8 +83,11 @@ class SimBackend(Backend):
             if cfg.scene.cameras
             else None
         )
+        # The segmentation a real camera pipeline would give: one class per object part. Robot links and
+        # the table render with labels too, but they are not parts, so they are not named.
         self._label_names = {
-            i: body_key(plant, plant.get_body(BodyIndex(i)), self._instances) for i in range(plant.num_bodies())
+            i: key for i in range(plant.num_bodies())
+            if (key := body_key(plant, plant.get_body(BodyIndex(i)), self._instances)) in self._pieces
         }
         self._channels: dict[str, _ArmChannel] = {}
         self._desired_ports: dict[str, FixedInputPortValue] = {}

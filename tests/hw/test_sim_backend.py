@@ -132,7 +132,10 @@ def test_camera_frame_has_the_configured_shape_and_labels_the_pieces(sim):
     assert (frame.intrinsics.width, frame.intrinsics.height) == (160, 120)
     assert K[1, 1] == pytest.approx(60 / np.tan(np.radians(30)))
     seen = {frame.label_names.get(int(v)) for v in np.unique(frame.labels)}
-    assert {"box_a", "box_b", "table", "left/panda_hand"} <= seen
+    # Only the object parts are named classes (what a segmentation gives); robots and table are not parts.
+    assert seen - {None} == {"box_a", "box_b"}
+    assert set(frame.label_names.values()) == {"box_a", "box_b"}
+    assert len(np.unique(frame.labels)) > 3, "robot links and the table still render (unnamed labels)"
     # The depth at box_a's pixels is the distance along the optical axis to its top face.
     label_a = next(k for k, v in frame.label_names.items() if v == "box_a")
     rows, cols = np.nonzero(frame.labels == label_a)
