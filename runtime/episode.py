@@ -61,7 +61,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
         backend.start()
         from runtime.kinematics import Kinematics
 
-        kinematics = Kinematics(cfg.arms)
+        kinematics = Kinematics(cfg.arms, cfg.limits.q_min(), cfg.limits.q_max())
         controller = Controller(backend, cfg)
         scene = SceneLogger(recorder, kinematics, cfg, asset)
         ctx = SkillContext(cfg=cfg, controller=controller, kinematics=kinematics, recorder=recorder,

@@ -89,21 +89,24 @@ class SkillContext:
         arrived = yield from self.move_joints(joint_goals, speed, tol)
         return "" if arrived else "joint goal outside the joint range"
 
-    def gripper(self, goals: dict[str, tuple[float, float | None]], settle_s: float = 0.1) -> Wait:
-        """Command widths (m) with force limits (N) and wait until the fingers stop (reached or blocked)."""
+    def gripper(self, goals: dict[str, tuple[float, float | None]], settle_s: float = 0.1,
+                timeout_s: float = 3.0) -> Wait:
+        """Command widths (m) with force limits (N) and wait until the fingers stop: each width changes by
+        less than 0.2 mm over `settle_s` (reached the width, or squeezing an object). False on timeout."""
         for arm, (width, force) in goals.items():
             self.controller.set_gripper(arm, width, force)
-        start, still_since = self.time(), None
-        while True:
+        window = max(2, round(settle_s / self.controller.dt))
+        history: list[list[float]] = []
+        end = self.time() + timeout_s
+        while self.time() < end:
             yield
-            moving = any(abs(self.state(a).gripper_speed) > 1e-3 for a in goals)
-            now = self.time()
-            if moving or now - start < 0.05:
-                still_since = None
-                continue
-            still_since = still_since if still_since is not None else now
-            if now - still_since >= settle_s:
-                return True
+            history.append([self.state(a).gripper_width for a in goals])
+            if len(history) > window:
+                history.pop(0)
+                span = np.ptp(np.asarray(history), axis=0)
+                if np.all(span < 2e-4):
+                    return True
+        return False
 
     def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> Wait:
         """Wait for `seconds` of robot time, or until `until()` is true (then True)."""

@@ -99,14 +99,16 @@ def test_failed_state_is_named(tmp_path):
 def test_interrupted_run_leaves_recording_and_verdict(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "runtime.cli", "run", str(MOVE_YAML), "--out", str(tmp_path),
                              "--set", "task.max_sim_time_s=600", "--set", "task.states.home.timeout_s=600",
-                             "--set", "task.states.home.params.speed=0.05"],
+                             "--set", "task.states.home.params.speed=0.01"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline:
         runs = [d for d in tmp_path.iterdir() if d.is_dir()]
-        if runs and (runs[0] / "recording.rrd").exists() and (runs[0] / "recording.rrd").stat().st_size > 200_000:
+        if runs and (runs[0] / "recording.rrd").exists() and (runs[0] / "recording.rrd").stat().st_size > 100_000:
             break
         time.sleep(0.2)
+    time.sleep(1.0)
+    assert proc.poll() is None, "the run must still be going when interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, out + err
