@@ -10,7 +10,6 @@ Exit codes: 0 success, 1 the episode failed or errored, 2 bad configuration or u
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
@@ -40,17 +39,14 @@ def cmd_check(args) -> int:
     return EXIT_OK
 
 
-def _sigterm_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def cmd_run(args) -> int:
     cfg = _load(args)
-    from runtime.episode import run_episode
+    from runtime.episode import StopFlag, run_episode
 
     out = args.out or Path(cfg.recording.out_dir)
-    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
-    result = run_episode(cfg, out)
+    stop = StopFlag()
+    stop.install()
+    result = run_episode(cfg, out, stop=stop)
     v = result.verdict
     print(f"{v.status}: {v.reason}" + (f" (state {v.failed_state})" if v.failed_state else ""))
     print(f"  sim time {v.sim_time:.2f} s, wall {v.wall_time:.2f} s")

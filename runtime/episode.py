@@ -2,6 +2,7 @@
 and always leave a recording and a verdict, whatever happens (failure, exception, Ctrl-C)."""
 from __future__ import annotations
 
+import signal
 import time
 import traceback
 import uuid
@@ -27,6 +28,27 @@ from skills.registry import resolve
 HALT_S = 0.3  # after a stop, keep ticking this long so the arms come to rest under the controller
 
 
+class Interrupted(Exception):
+    """A stop was requested (SIGINT/SIGTERM). Signals only set a flag that the loop checks between
+    ticks, so a stop never lands in the middle of a plant step or a recording write."""
+
+
+class StopFlag:
+    def __init__(self) -> None:
+        self.requested = False
+        self.signal_name = ""
+
+    def install(self) -> None:
+        """First SIGINT/SIGTERM: stop after the current tick. A second one: the usual hard interrupt."""
+        def handler(signum, frame):
+            if self.requested:
+                raise KeyboardInterrupt
+            self.requested, self.signal_name = True, signal.Signals(signum).name
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, handler)
+
+
 @dataclass
 class EpisodeResult:
     verdict: Verdict
@@ -41,7 +63,8 @@ def new_run_dir(out_dir: Path, seed: int) -> Path:
     return run_dir
 
 
-def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) -> EpisodeResult:
+def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
+                stop: StopFlag | None = None) -> EpisodeResult:
     run_dir = run_dir or new_run_dir(out_dir, cfg.seed)
     config_path = write_resolved_config(cfg, run_dir)
     recording_id = str(uuid.uuid4())
@@ -53,6 +76,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
     backend = controller = machine = scene = None
     ctx = None
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
+    stop = stop or StopFlag()
     try:
         services.__enter__()
         recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}", "INFO")
@@ -83,7 +107,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
                            level, path="/task/transitions")
 
         machine = TaskMachine(cfg.task, make_skill, backend.time, on_transition, on_enter)
-        loop(cfg, backend, controller, machine, recorder, scene, services)
+        loop(cfg, backend, controller, machine, recorder, scene, services, stop)
         end = machine.end
         if end is None:
             status, failed_state, reason = "failed", machine.current, \
@@ -96,8 +120,9 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
         status, reason = "error", str(exc)
         failed_state = machine.current if machine else None
         recorder.event(reason, "ERROR")
-    except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted by the user (SIGINT/SIGTERM)"
+    except (Interrupted, KeyboardInterrupt) as exc:
+        status, reason = "interrupted", f"interrupted by {stop.signal_name or 'the user'}" + (
+            " (hard interrupt)" if isinstance(exc, KeyboardInterrupt) else "")
         failed_state = machine.current if machine else None
     except Exception as exc:  # noqa: BLE001 - every error must still produce a verdict and a recording
         status, reason = "error", f"{type(exc).__name__}: {exc}"
@@ -134,10 +159,12 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None) ->
 
 
 def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
-         scene: SceneLogger, services: Services) -> None:
+         scene: SceneLogger, services: Services, stop: StopFlag) -> None:
     machine.start()
     t_end = backend.time() + cfg.task.max_sim_time_s
     while machine.end is None and backend.time() < t_end:
+        if stop.requested:
+            raise Interrupted
         recorder.set_time(controller.ticks, backend.time())
         lost = services.lost()
         if lost:
