@@ -5,6 +5,7 @@
   runtime serve perception|affordance robot.yaml            run a service (see runtime/services)
   runtime objects build|list|show ...                       the fractured-object benchmark
   runtime train disassembly|affordance --data DIR           train the networks
+  runtime eval robot.yaml --episodes N --split SPLIT        seeded episodes over a split, success table
 
 Exit codes: 0 success, 1 the episode failed or errored, 2 bad configuration or usage, 130 interrupted."""
 from __future__ import annotations
@@ -66,20 +67,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="validate a config without running")
     _config_args(p)
     p.set_defaults(func=cmd_check)
-    _optional_subcommands(sub)
+    _package_subcommands(sub)
     return parser
 
 
-def _optional_subcommands(sub) -> None:
+def _package_subcommands(sub) -> None:
     """Subcommands that live with the packages that own them."""
-    for module in ("runtime.services.cli", "objects.cli", "models.cli", "runtime.evaluate"):
-        try:
-            mod = __import__(module, fromlist=["add_subcommands"])
-        except ModuleNotFoundError as exc:
-            if exc.name and module.startswith(exc.name):
-                continue
-            raise
-        mod.add_subcommands(sub)
+    from models.cli import add_subcommands as models_commands
+    from objects.cli import add_subcommands as objects_commands
+    from runtime.evaluate import add_subcommands as eval_commands
+    from runtime.services.cli import add_subcommands as serve_commands
+
+    for add in (serve_commands, objects_commands, models_commands, eval_commands):
+        add(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

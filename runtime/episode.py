@@ -6,7 +6,7 @@ import signal
 import time
 import traceback
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -54,6 +54,18 @@ class EpisodeResult:
     verdict: Verdict
     run_dir: Path
     rrd: Path | None
+    timing: "LoopTiming"
+
+
+@dataclass
+class LoopTiming:
+    """Where the loop's wall time went, per tick: control (skill step, trajectories, commands, state
+    read), recording (scene logging incl. camera renders), plant (the backend's step)."""
+
+    loop_wall_s: float = 0.0
+    control_s: list[float] = field(default_factory=list)
+    record_s: list[float] = field(default_factory=list)
+    plant_s: list[float] = field(default_factory=list)
 
 
 def new_run_dir(out_dir: Path, seed: int) -> Path:
@@ -77,6 +89,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
     ctx = None
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     stop = stop or StopFlag()
+    timing = LoopTiming()
     try:
         services.__enter__()
         recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}", "INFO")
@@ -107,7 +120,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                            level, path="/task/transitions")
 
         machine = TaskMachine(cfg.task, make_skill, backend.time, on_transition, on_enter)
-        loop(cfg, backend, controller, machine, recorder, scene, services, stop)
+        loop(cfg, backend, controller, machine, recorder, scene, services, stop, timing)
         end = machine.end
         if end is None:
             status, failed_state, reason = "failed", machine.current, \
@@ -155,28 +168,41 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         if backend is not None:
             backend.close()
         services.__exit__(None, None, None)
-    return EpisodeResult(verdict, run_dir, rrd)
+    return EpisodeResult(verdict, run_dir, rrd, timing)
 
 
 def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
-         scene: SceneLogger, services: Services, stop: StopFlag) -> None:
+         scene: SceneLogger, services: Services, stop: StopFlag, timing: LoopTiming) -> None:
+    clock = time.perf_counter
+    loop_start = clock()
     machine.start()
     t_end = backend.time() + cfg.task.max_sim_time_s
-    while machine.end is None and backend.time() < t_end:
-        if stop.requested:
-            raise Interrupted
-        recorder.set_time(controller.ticks, backend.time())
-        lost = services.lost()
-        if lost:
-            raise ServiceLost(f"lost the {' and '.join(lost)} service{'s' if len(lost) > 1 else ''} "
-                              f"(liveliness token gone) at t = {backend.time():.3f} s; arms halted")
-        machine.step()
-        if machine.end is not None:
-            break
-        controller.update()
-        scene.tick(controller)
-        backend.wait_tick()
-        controller.read()
+    try:
+        while machine.end is None and backend.time() < t_end:
+            t0 = clock()
+            if stop.requested:
+                raise Interrupted
+            recorder.set_time(controller.ticks, backend.time())
+            lost = services.lost()
+            if lost:
+                raise ServiceLost(f"lost the {' and '.join(lost)} service{'s' if len(lost) > 1 else ''} "
+                                  f"(liveliness token gone) at t = {backend.time():.3f} s; arms halted")
+            machine.step()
+            if machine.end is not None:
+                break
+            controller.update()
+            t1 = clock()
+            scene.tick(controller)
+            t2 = clock()
+            backend.wait_tick()
+            t3 = clock()
+            controller.read()
+            t4 = clock()
+            timing.control_s.append((t1 - t0) + (t4 - t3))
+            timing.record_s.append(t2 - t1)
+            timing.plant_s.append(t3 - t2)
+    finally:
+        timing.loop_wall_s = clock() - loop_start
 
 
 def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger | None) -> None:

@@ -1,0 +1,115 @@
+"""Speed of the default run (`robot.yaml`, recording on) against the bare Drake plant.
+
+1. Run the default episode in this process with recording on; capture every command it sends.
+2. Replay those commands, tick by tick, into a fresh sim backend of the same scene and time only the
+   plant's steps: the bare plant stepping the same scene under the same controller's set points.
+
+Prints one JSON object: real_time_factor (sim time / loop wall time of the full run), bare_real_time_factor,
+overhead (1 - real_time_factor / bare_real_time_factor), tick_us_median / tick_us_p99 (the controller tick:
+skill step, trajectories, commands and state read, excluding the plant step and the recording), and the
+recording's share. Usage: python benchmarks/sim_speed.py [--config robot.yaml] [--set k=v ...]"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import runtime.episode as episode  # noqa: E402
+from hw.registry import make_backend  # noqa: E402
+from runtime.config import load_config  # noqa: E402
+
+
+class CommandCapture:
+    """Forwards to the real backend, remembering per tick what was commanded."""
+
+    def __init__(self, backend):
+        self._backend = backend
+        self.ticks: list[list[tuple]] = [[]]
+
+    def __getattr__(self, name):
+        return getattr(self._backend, name)
+
+    def command(self, arm, cmd):
+        self.ticks[-1].append(("command", arm, cmd))
+        self._backend.command(arm, cmd)
+
+    def gripper(self, arm, cmd):
+        self.ticks[-1].append(("gripper", arm, cmd))
+        self._backend.gripper(arm, cmd)
+
+    def wait_tick(self):
+        self._backend.wait_tick()
+        self.ticks.append([])
+
+
+def replay(cfg, pieces, ticks) -> tuple[float, float]:
+    backend = make_backend(cfg, pieces)
+    backend.start()
+    stepping = 0.0
+    try:
+        for tick in ticks[:-1]:
+            for kind, arm, cmd in tick:
+                getattr(backend, kind)(arm, cmd)
+            t0 = time.perf_counter()
+            backend.wait_tick()
+            stepping += time.perf_counter() - t0
+        return backend.time(), stepping
+    finally:
+        backend.close()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--config", default=str(ROOT / "robot.yaml"))
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    args = ap.parse_args()
+    cfg = load_config(args.config, args.overrides)
+    captured: list[CommandCapture] = []
+    pieces_seen: list = []
+
+    def capturing_backend(c, pieces=None):
+        pieces_seen.append(pieces)
+        captured.append(CommandCapture(make_backend(c, pieces)))
+        return captured[-1]
+
+    episode.make_backend = capturing_backend
+    with tempfile.TemporaryDirectory() as out:
+        result = episode.run_episode(cfg, Path(out))
+    timing, verdict = result.timing, result.verdict
+    sim_s = len(timing.plant_s) / cfg.controller.rate_hz
+    rtf = sim_s / timing.loop_wall_s
+    bare_sim_s, bare_wall = replay(cfg, pieces_seen[0], captured[0].ticks)
+    bare_rtf = bare_sim_s / bare_wall
+    control_us = np.asarray(timing.control_s) * 1e6
+    print(json.dumps({
+        "real_time_factor": round(rtf, 3),
+        "bare_real_time_factor": round(bare_rtf, 3),
+        "overhead": round(1.0 - rtf / bare_rtf, 3),
+        "tick_us_median": round(float(np.median(control_us)), 1),
+        "tick_us_p99": round(float(np.percentile(control_us, 99)), 1),
+        "recording_share_of_loop": round(sum(timing.record_s) / timing.loop_wall_s, 3),
+        "plant_share_of_loop": round(sum(timing.plant_s) / timing.loop_wall_s, 3),
+        "episode_status": verdict.status,
+        "sim_time_s": round(sim_s, 3),
+        "loop_wall_s": round(timing.loop_wall_s, 3),
+        "conditions": {"config": str(Path(args.config).name), "overrides": args.overrides,
+                       "controller_hz": cfg.controller.rate_hz, "plant_dt": cfg.backend.sim.time_step,
+                       "recording": cfg.recording.enabled, "camera_hz": cfg.recording.camera_hz,
+                       "scene_hz": cfg.recording.scene_hz, "cpus": os.cpu_count(),
+                       "machine": platform.processor() or platform.machine(),
+                       "load_avg_1m": round(os.getloadavg()[0], 2)},
+    }))
+
+
+if __name__ == "__main__":
+    main()
