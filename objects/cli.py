@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -58,15 +59,30 @@ def _build(args: argparse.Namespace) -> int:
     specs = [dict(category=c, instance=i, seed=args.seed, pieces=args.pieces)
              for c in args.categories for i in range(args.first_instance, args.first_instance + args.instances)]
     failures: list[str] = []
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(_build_one, spec, args.cache_dir): spec for spec in specs}
-        for future in tqdm(as_completed(futures), total=len(futures), desc="objects", unit="asset"):
-            spec = futures[future]
+
+    def report(spec: dict, error: Exception) -> None:  # one failed instance must not stop the batch
+        failures.append(f"{spec['category']} instance {spec['instance']}: {error}")
+        tqdm.write(f"FAILED {failures[-1]}", file=sys.stderr)
+
+    progress = tqdm(total=len(specs), desc="objects", unit="asset")
+    if args.jobs <= 1:
+        for spec in specs:
             try:
-                future.result()
-            except Exception as error:  # one failed instance must not stop the batch
-                failures.append(f"{spec['category']} instance {spec['instance']}: {error}")
-                tqdm.write(f"FAILED {failures[-1]}", file=sys.stderr)
+                _build_one(spec, args.cache_dir)
+            except Exception as error:
+                report(spec, error)
+            progress.update()
+    else:
+        # spawn, not fork: coacd's OpenMP threads in this process would deadlock a forked child
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_build_one, spec, args.cache_dir): spec for spec in specs}
+            for future in as_completed(futures):
+                try:
+                    future.result()
+                except Exception as error:
+                    report(futures[future], error)
+                progress.update()
+    progress.close()
     print(f"built {len(specs) - len(failures)} of {len(specs)} assets in {args.cache_dir}")
     for failure in failures:
         print(f"  failed: {failure}", file=sys.stderr)
