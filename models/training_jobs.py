@@ -26,11 +26,13 @@ def split_pairs(pairs: PairSet, val_fraction: float, seed: int) -> tuple[PairSet
 def evaluate_shape_model(model: ShapeModel, pairs: PairSet, settings: SceneSettings, seed: int = 12345,
                          rotations: int = 2) -> dict[str, float]:
     """On each pair under `rotations` random poses: the fraction of predicted disassembly directions
-    that are feasible, the rotation error (deg) and the translation error (m) of M against the
-    geometric target."""
+    that are feasible; the angle (deg) between the predicted direction carried by the predicted M and
+    the target's robot-to-robot axis (what alignment needs); the rotation error (deg, against the
+    target built from the drawn label direction, so it includes the spread of the feasible set) and
+    the translation error (m) of M."""
     model.eval()
     g = torch.Generator().manual_seed(seed)
-    feasible, rot, trans = [], [], []
+    feasible, axis, rot, trans = [], [], [], []
     for _ in range(rotations):
         index = np.arange(len(pairs))
         batch = to_device(make_shape_batch(pairs, index, settings, g), next(model.parameters()).device)
@@ -38,9 +40,13 @@ def evaluate_shape_model(model: ShapeModel, pairs: PairSet, settings: SceneSetti
         for b, i in enumerate(index):  # back to the object frame: S = Q x
             d_obj = batch.Q[b].double().cpu().numpy().T @ pred.direction[b].double().cpu().numpy()
             feasible.append(direction_feasible(pairs, int(i), d_obj))
+        v_pred = (pred.transformation.R @ pred.direction.unsqueeze(-1)).squeeze(-1)
+        v_goal = (batch.R_gt @ batch.direction.unsqueeze(-1)).squeeze(-1)
+        axis.append(torch.rad2deg(torch.acos((v_pred * v_goal).sum(-1).clamp(-1.0, 1.0))))
         rot.append(torch.rad2deg(geodesic_angle(pred.transformation.R, batch.R_gt)))
         trans.append((pred.transformation.t - batch.t_gt).norm(dim=-1))
-    return {"feasible_fraction": float(np.mean(feasible)), "rot_err_deg": float(torch.cat(rot).mean()),
+    return {"feasible_fraction": float(np.mean(feasible)), "axis_err_deg": float(torch.cat(axis).mean()),
+            "rot_err_deg": float(torch.cat(rot).mean()),
             "trans_err_m": float(torch.cat(trans).mean())}
 
 

@@ -34,7 +34,7 @@ def _cut_box_points(rng: np.random.Generator, half: np.ndarray, normal: np.ndarr
     u /= np.linalg.norm(u)
     v = np.cross(normal, u)
     span = np.linalg.norm(half)
-    q = rng.uniform(-span, span, size=(8 * n, 2))
+    q = rng.uniform(-span, span, size=(2 * n, 2))
     plane = q[:, :1] * u + q[:, 1:] * v
     plane = plane[np.all(np.abs(plane) <= half, axis=1)]
     return p, nrm, plane

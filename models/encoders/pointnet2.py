@@ -34,21 +34,21 @@ class PointNet2Config:
 
 
 def farthest_point_sample(xyz: torch.Tensor, n: int) -> torch.Tensor:
-    """xyz (B, N, 3) -> (B, n) indices, starting from point 0 (deterministic)."""
+    """xyz (B, N, 3) -> (B, n) indices, starting from point 0 (deterministic). Coordinates are kept as
+    three contiguous (B, N) rows: elementwise updates beat a batched mat-vec for this shape."""
     B, N, _ = xyz.shape
     if n > N:
         raise ValueError(f"farthest_point_sample: asked for {n} of {N} points")
-    sq = (xyz * xyz).sum(-1)  # |x|^2, so each distance update is one batched mat-vec
+    x0, x1, x2 = (c.contiguous() for c in xyz.unbind(-1))
     idx = torch.zeros(B, n, dtype=torch.long, device=xyz.device)
     dist = torch.full((B, N), float("inf"), dtype=xyz.dtype, device=xyz.device)
-    far = torch.zeros(B, dtype=torch.long, device=xyz.device)
-    rows = torch.arange(B, device=xyz.device)
+    far = torch.zeros(B, 1, dtype=torch.long, device=xyz.device)
     for i in range(n):
-        idx[:, i] = far
-        c = xyz[rows, far]  # (B, 3)
-        d = torch.baddbmm((sq + sq[rows, far, None]).unsqueeze(-1), xyz, c.unsqueeze(-1), alpha=-2.0)
-        torch.minimum(dist, d.squeeze(-1), out=dist)
-        far = dist.argmax(-1)
+        idx[:, i] = far[:, 0]
+        d = (x0 - x0.gather(1, far)).square_() + (x1 - x1.gather(1, far)).square_() \
+            + (x2 - x2.gather(1, far)).square_()
+        torch.minimum(dist, d, out=dist)
+        far = dist.argmax(-1, keepdim=True)
     return idx
 
 
