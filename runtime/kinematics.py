@@ -2,8 +2,11 @@
 the TCP Jacobian, and inverse kinematics. It holds its own arms-only Drake plant (no sim objects), so
 it serves any backend, real robots included.
 
-IK is damped least squares on Drake's TCP Jacobian with the joints clamped into the configured limits
-at every iteration; it restarts from perturbed seeds when the first descent stalls (a few ms per solve).
+IK first runs damped least squares on Drake's TCP Jacobian from the seed, with the joints clamped into
+the configured limits at every iteration (~1-2 ms, and the solution stays close to the seed, which keeps
+motions short). Where that stalls (near a joint limit, far targets) Drake's `InverseKinematics` solves
+the constrained problem: TCP position and orientation within the tolerances, joints within the limits,
+the smallest squared distance to the seed. Random restarts of both come last.
 """
 from __future__ import annotations
 
@@ -14,7 +17,9 @@ import numpy as np
 from pydrake.geometry import Mesh, Role
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder
 
 from hw.panda import limits
@@ -136,9 +141,45 @@ class Kinematics:
                 seed + rng.normal(0.0, 0.5, 7), self._q_min, self._q_max
             )
             q = self._descend(arm, target, start, pos_tol, rot_tol_rad)
+            if q is None:
+                q = self._optimise(arm, target, start, pos_tol, rot_tol_rad)
             if q is not None:
                 return q
         return None
+
+    def _optimise(
+        self, arm: str, target: RigidTransform, seed: np.ndarray, pos_tol: float, rot_tol: float
+    ) -> np.ndarray | None:
+        """Drake's InverseKinematics on this arm's 7 joints (the other joints fixed where they are)."""
+        plant, instance = self._plant, self._instances[arm]
+        ik = InverseKinematics(plant, with_joint_limits=False)
+        q_all = ik.q()
+        fixed = plant.GetPositions(self._ctx).copy()
+        start = fixed.copy()
+        plant.SetPositionsInArray(instance, np.r_[seed, plant.GetPositions(self._ctx, instance)[7:]], start)
+        arm_index = plant.GetPositionsFromArray(instance, np.arange(plant.num_positions(), dtype=float))[:7].astype(int)
+        lower, upper = fixed.copy(), fixed.copy()
+        lower[arm_index], upper[arm_index] = self._q_min, self._q_max
+        prog = ik.get_mutable_prog()
+        prog.AddBoundingBoxConstraint(lower, upper, q_all)
+        p = target.translation()
+        ik.AddPositionConstraint(self._tcp[arm], np.zeros(3), plant.world_frame(), p - pos_tol / 2, p + pos_tol / 2)
+        ik.AddOrientationConstraint(plant.world_frame(), target.rotation(), self._tcp[arm],
+                                    RigidTransform().rotation(), rot_tol / 2)
+        prog.AddQuadraticErrorCost(np.eye(7), seed, q_all[arm_index])
+        result = Solve(prog, start)
+        if not result.is_success():
+            return None
+        q = np.clip(result.GetSolution(q_all)[arm_index], self._q_min, self._q_max)
+        return self._verified(arm, q, target, pos_tol, rot_tol)
+
+    def _verified(self, arm: str, q: np.ndarray, target: RigidTransform, pos_tol: float, rot_tol: float
+                  ) -> np.ndarray | None:
+        self._set(arm, q)
+        X = self._tcp[arm].CalcPoseInWorld(self._ctx)
+        ok = (np.linalg.norm(target.translation() - X.translation()) <= pos_tol
+              and (target.rotation() @ X.rotation().inverse()).ToAngleAxis().angle() <= rot_tol)
+        return q if ok else None
 
     def _descend(
         self, arm: str, target: RigidTransform, q: np.ndarray, pos_tol: float, rot_tol: float

@@ -91,3 +91,27 @@ def test_link_poses_and_visuals_draw_the_robot_from_joints(kin):
         kin.link_poses("left", np.zeros(5))
     with pytest.raises(KeyError, match="unknown arm 'middle'"):
         kin.tcp_pose("middle", limits.Q_READY)
+
+
+def test_drake_inverse_kinematics_solves_where_the_descent_stalls():
+    """Targets far from the seed: the constrained Drake IK finds solutions the local descent misses,
+    within the tolerances and the joint limits."""
+    from pydrake.math import RigidTransform
+
+    from runtime.config.schema import ArmConfig, Pose
+
+    kin = Kinematics([ArmConfig(name="left", base=Pose())])
+    rng = np.random.default_rng(1)
+    rescued = 0
+    for _ in range(30):
+        q = np.clip(limits.Q_READY + rng.normal(0, 0.8, 7), limits.Q_MIN + 0.01, limits.Q_MAX - 0.01)
+        X = kin.tcp_pose("left", q)
+        seed = limits.Q_READY
+        if kin._descend("left", RigidTransform(X), seed, 1e-3, np.radians(1)) is not None:
+            continue
+        sol = kin._optimise("left", RigidTransform(X), seed, 1e-3, np.radians(1))
+        if sol is not None:
+            rescued += 1
+            assert np.all(sol >= limits.Q_MIN) and np.all(sol <= limits.Q_MAX)
+            assert np.linalg.norm(kin.tcp_pose("left", sol)[:3, 3] - X[:3, 3]) <= 1e-3
+    assert rescued >= 1
