@@ -1,4 +1,5 @@
-"""`runtime objects build|list|show`: build the benchmark, list what is built, picture one asset.
+"""`runtime objects build|list|show|sheet`: build the benchmark, list what is built, picture one asset
+or one instance of every category.
 
 Run standalone as `python -m objects.cli ...`; the runtime CLI calls `add_subcommands`."""
 from __future__ import annotations
@@ -46,6 +47,14 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     show.add_argument("--out", type=Path, default=Path("runs/objects"), help="output folder")
     show.add_argument("--directions", type=int, default=300, help="disassembly directions to sample")
     show.set_defaults(objects_func=_show)
+
+    sheet = sub.add_parser("sheet", help="a contact sheet PNG: one instance per category, pieces in colours")
+    sheet.add_argument("--out", type=Path, default=Path("docs/contact_sheet.png"))
+    sheet.add_argument("--instance", type=int, default=0)
+    sheet.add_argument("--pieces", type=int, default=2)
+    sheet.add_argument("--seed", type=int, default=0)
+    sheet.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    sheet.set_defaults(objects_func=_sheet)
 
 
 def _build_one(spec: dict, cache_dir: Path) -> str:
@@ -125,6 +134,16 @@ def _show(args: argparse.Namespace) -> int:
     rrd = write_recording(asset, out / f"{asset.id}.rrd", gt)
     png = picture(asset, out / f"{asset.id}.png", gt.feasible_directions)
     print(json.dumps({"id": asset.id, "recording": str(rrd), "picture": str(png), "feasible_fraction": gt.fraction}))
+    return 0
+
+
+def _sheet(args: argparse.Namespace) -> int:
+    from objects.render import contact_sheet
+
+    assets = [load_asset(ObjectSpec(category=c, instance=args.instance, seed=args.seed, pieces=args.pieces), args.cache_dir)
+              for c in tqdm(CATEGORIES, desc="objects", unit="asset")]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    print(contact_sheet(assets, args.out))
     return 0
 
 
