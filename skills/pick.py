@@ -146,7 +146,7 @@ class PickParams(SkillParams):
     pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
     lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
     grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 60.0
-    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.003
+    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
     max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
     settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
     settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
@@ -193,12 +193,21 @@ class PickSkill(Skill):
                 q_grasp = None if q_pre is None else solve_ik_within_limits(ctx, arm, grasp.X_WG, q_pre)
                 if q_grasp is None:
                     continue
-                hover = pre.copy()
-                hover[2, 3] = max(pre[2, 3], ctx.cfg.scene.table.top_z + p.hover_z_m)
-                q_hover = solve_ik_within_limits(ctx, arm, hover, q_pre)
-                if q_hover is not None:
-                    return grasp, q_pre, q_grasp, q_hover
+                return grasp, q_pre, q_grasp, self._hover(arm, pre, q_pre)
         return f"{arm}: no reachable grasp candidate left ({len(options)} tried)"
+
+    def _hover(self, arm: str, pre: np.ndarray, q_pre: np.ndarray) -> np.ndarray:
+        """The via point above the pre-grasp (so the hand comes down onto the piece, not across the table):
+        `hover_z_m` above the table, else half as high; the pre-grasp itself when neither is reachable (a
+        side approach close to the arm's base)."""
+        top = self.ctx.cfg.scene.table.top_z
+        for height in (self.params.hover_z_m, self.params.hover_z_m / 2):
+            hover = pre.copy()
+            hover[2, 3] = max(pre[2, 3], top + height)
+            q_hover = solve_ik_within_limits(self.ctx, arm, hover, q_pre)
+            if q_hover is not None:
+                return q_hover
+        return q_pre
 
     # -- execution -----------------------------------------------------------------------------------
     def run(self) -> Run:

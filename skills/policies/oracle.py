@@ -5,8 +5,13 @@ aid: when the oracle fails, the fault is in execution (IK, control, friction), n
 Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
 approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
 material between the pads, nothing where the open fingers or the palm would be, fingertips above the
-table; among those, near the piece's centre of mass (little torque to slip), top-down, and with an
-approach at the alignment pose that points away from the arm's base (reachable)."""
+table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
+hand must sit behind its piece, on the far side from the seam (the approach within ~65 deg of the
+assembly motion), or the two hands would meet before the pieces do. Among those: near the piece's
+centre of mass (little torque to slip), as much along the assembly motion as possible, top-down on the
+table, and pointing away from the arm's base (reachable). Approaches tried per contact point: top-down,
+along the inward normal, along the direction that becomes the assembly motion at the alignment pose, and
+the halfway blends of these."""
 from __future__ import annotations
 
 import numpy as np
@@ -29,6 +34,9 @@ class OracleParams(BaseModel):
     n_candidates: int = Field(12, ge=1, le=64)
     lift_m: float = Field(0.25, ge=0.05, le=0.8, description="alignment pose height above the table")
     table_clearance_m: float = Field(0.004, ge=0.0)
+    min_behind: float = Field(0.4, ge=-1.0, le=1.0, description="least cosine between the approach at the "
+                              "alignment pose and the piece's assembly motion")
+    hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -113,14 +121,19 @@ class OraclePolicy(Policy):
         alignment = np.eye(4)
         alignment[:3, :3] = rotation
         alignment[:3, 3] = [centre[0], 0.0, self.table_top_z + self.params.lift_m]
-        candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, rng)
-                      for arm, name in zip(arms, names)}
+        d_world = rotation @ d_object
+        surfaces = {name: _sample_surface(self.asset.piece(name).mesh(), 3000, rng)[0] for name in names}
+        candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, sign * d_world,
+                                                 surfaces[other], rng)
+                      for arm, name, other, sign in zip(arms, names, names[::-1], (1.0, -1.0))}
         return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
-                            disassembly_dir=rotation @ d_object, alignment=alignment,
+                            disassembly_dir=d_world, alignment=alignment,
                             candidates=candidates, source=self.name)
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
-                         rng: np.random.Generator) -> list[GraspPose]:
+                         motion: np.ndarray, other: np.ndarray, rng: np.random.Generator) -> list[GraspPose]:
+        """Scored grasps of `part` (at X_WP) for `arm`, best first. `motion`: the world direction the piece
+        moves to assemble, at the alignment pose; `other`: the other piece's surface points (object frame)."""
         piece = self.asset.piece(part)
         mesh = piece.mesh()
         cloud, _ = _sample_surface(mesh, 3000, rng)
@@ -129,10 +142,15 @@ class OraclePolicy(Policy):
         contacts_w = contacts @ X_WP[:3, :3].T + X_WP[:3, 3]
         normals_w = normals @ X_WP[:3, :3].T
         com_w = X_WP[:3, :3] @ np.asarray(piece.com, float) + X_WP[:3, 3]
+        other_w = other @ X_WP[:3, :3].T + X_WP[:3, 3]  # where the other piece would be, assembled to this one
+        behind_w = X_WP[:3, :3] @ alignment[:3, :3].T @ motion  # the assembly motion, seen on the table
         size = float(np.linalg.norm(mesh.extents))
         scored: list[tuple[float, GraspPose]] = []
         for contact, normal in zip(contacts_w, normals_w):
-            for approach in self._approaches(normal):
+            for approach in self._approaches(normal, behind_w):
+                behind = float(approach @ behind_w)  # the approach at the alignment pose, along the motion
+                if behind < self.params.min_behind:
+                    continue
                 x0 = _unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
                 for depth in (0.008, 0.018):
                     for angle in np.radians(np.arange(0, 180, 30)):
@@ -140,11 +158,12 @@ class OraclePolicy(Policy):
                         X = np.eye(4)
                         X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
                         X[:3, 3] = contact + depth * approach
-                        score = self._score(X, cloud_w, com_w, size, alignment, X_WP, arm)
+                        score = self._score(X, cloud_w, other_w, com_w, size, alignment, X_WP, behind, arm)
                         if score is not None:
                             scored.append((score, GraspPose(part, X, contact, score)))
         if not scored:
-            raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers")
+            raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
+                                "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
         chosen: list[GraspPose] = []
         for _, grasp in scored:  # spread the candidates: no two within 1 cm and 20 deg
@@ -156,14 +175,19 @@ class OraclePolicy(Policy):
         return chosen
 
     @staticmethod
-    def _approaches(normal: np.ndarray) -> list[np.ndarray]:
-        out = [np.array([0.0, 0.0, -1.0])]
-        if -normal[2] <= 0.0:
-            out.append(_unit(-normal))
+    def _approaches(normal: np.ndarray, behind: np.ndarray) -> list[np.ndarray]:
+        """Top-down, the inward normal, the assembly motion and their halfway blends; never from below."""
+        down = np.array([0.0, 0.0, -1.0])
+        base = [down, _unit(-normal), _unit(behind)]
+        blends = [a + b for i, a in enumerate(base) for b in base[i + 1:] if np.linalg.norm(a + b) > 1e-3]
+        out: list[np.ndarray] = []
+        for a in [*base, *(_unit(b) for b in blends)]:
+            if a[2] <= 0.0 and all(a @ b < 0.995 for b in out):
+                out.append(a)
         return out
 
-    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, com_w: np.ndarray, size: float,
-               alignment: np.ndarray, X_WP: np.ndarray, arm: str) -> float | None:
+    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, other_w: np.ndarray, com_w: np.ndarray, size: float,
+               alignment: np.ndarray, X_WP: np.ndarray, behind: float, arm: str) -> float | None:
         R, t = X_WG[:3, :3], X_WG[:3, 3]
         p = (cloud_w - t) @ R  # piece points in the gripper frame
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
@@ -178,14 +202,16 @@ class OraclePolicy(Policy):
             return None  # the open fingers would land on the piece
         if np.any((z < -FINGER_LEN) & (np.abs(x) <= PALM_HALF_X) & (np.abs(y) <= PALM_HALF_Y)):
             return None  # the palm would
+        if self._in_hand(other_w, X_WG, self.params.hand_clearance_m):
+            return None  # assembled, the other piece would run into this hand
         corners = np.array([[sx * PALM_HALF_X, sy * (FINGER_OPEN_HALF + FINGER_THICK), sz]
                             for sx in (-1, 1) for sy in (-1, 1) for sz in (PAD_HALF_Z, -FINGER_LEN)])
         if (corners @ R.T + t)[:, 2].min() < self.table_top_z + self.params.table_clearance_m:
             return None
         centring = abs(span_hi + span_lo) / 2
-        score = -np.linalg.norm(t - com_w) / size - 2.0 * centring / FINGER_OPEN_HALF - 0.5 * (1 + R[2, 2])
-        # At the alignment pose (no slip assumed) the approach should point away from the arm's base.
-        X_align = alignment @ np.linalg.inv(X_WP) @ X_WG
+        score = -np.linalg.norm(t - com_w) / size - 2.0 * centring / FINGER_OPEN_HALF - 1.0 * (1 + R[2, 2])
+        score += 1.0 * behind
+        X_align = alignment @ np.linalg.inv(X_WP) @ X_WG  # at the alignment pose, no slip assumed
         base = self.arm_bases.get(arm)
         if base is not None:
             outward = X_align[:3, 3] - base
@@ -193,3 +219,13 @@ class OraclePolicy(Policy):
             score += 0.5 * float(X_align[:3, 2] @ _unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
         return float(score)
+
+    @staticmethod
+    def _in_hand(points_w: np.ndarray, X_WG: np.ndarray, margin: float) -> bool:
+        """Whether any point lies inside the open fingers' sweep or the palm (grown by `margin`)."""
+        p = (points_w - X_WG[:3, 3]) @ X_WG[:3, :3]
+        x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
+        fingers = (x <= PAD_HALF_X + margin) & (y <= FINGER_OPEN_HALF + FINGER_THICK + margin) & \
+            (z >= -FINGER_LEN - margin) & (z <= PAD_HALF_Z + margin)
+        palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - 0.08) & (x <= PALM_HALF_X + margin) & (y <= PALM_HALF_Y + margin)
+        return bool(np.any(fingers | palm))

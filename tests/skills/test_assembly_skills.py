@@ -27,8 +27,9 @@ def test_oracle_picks_aligns_and_assembles_the_box(box_overrides, tmp_path):
 
 
 def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
-    # A finger gap the 5 cm box can never leave: every grasp check fails, every retry tries again.
-    v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.049", "task.states.pick.retries=2",
+    # A finger gap wider than any side of the box (5 x 3.5 x 5 cm): every grasp check fails, every retry
+    # takes the next candidate.
+    v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.06", "task.states.pick.retries=2",
                                     "task.states.pick.timeout_s=12"])
     picks = [t for t in v.transitions if t["state"] == "pick"]
     assert [t["attempt"] for t in picks] == [0, 1, 2]
