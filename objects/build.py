@@ -85,8 +85,13 @@ def plan_build(spec: ObjectSpec, fracture_settings: FractureSettings = FractureS
     digests = [file_digest(p) for p in paths]
     poses = None if spec.piece_poses is None else [np.asarray(p, dtype=float) for p in spec.piece_poses]
     combined = cache_key({"pieces": digests})
+    layout = loaders.breaking_bad_location(paths[0])
+    if layout is not None:  # <category>/<shape>/fractured_<k>/piece_<i>.obj
+        category, asset_id = layout[0], f"bb-{layout[0]}-{layout[1]}-f{layout[2]}-{combined[:8]}"
+    else:
+        category, asset_id = paths[0].parent.name, f"pieces-{paths[0].parent.name or 'files'}-{combined[:8]}"
     return BuildPlan(
-        asset_id=f"pieces-{paths[0].parent.name or 'files'}-{combined[:8]}", category=paths[0].parent.name,
+        asset_id=asset_id, category=category,
         split="external", kind="fractured", source=", ".join(str(p) for p in paths),
         inputs={**common, "pieces": len(paths), "seed": 0, "piece_sha256": digests, "poses": spec.piece_poses,
                 "suffixes": [p.suffix.lower() for p in paths], "loader": loaders.LOADER_VERSION},
@@ -94,10 +99,15 @@ def plan_build(spec: ObjectSpec, fracture_settings: FractureSettings = FractureS
     )
 
 
+def asset_key(plan: BuildPlan) -> str:
+    """The cache key: the inputs plus the id (same bytes under another name is another asset)."""
+    return cache_key({**plan.inputs, "id": plan.asset_id})
+
+
 def load_asset(spec: ObjectSpec, cache_dir: Path = DEFAULT_CACHE_DIR) -> AssetRecord:
     """Build `spec` (shape, fracture, convex decomposition, mass properties) or load it from the cache."""
     plan = plan_build(spec)
-    key = cache_key(plan.inputs)
+    key = asset_key(plan)
     if is_built(cache_dir, key):
         return record_from_entry(entry_dir(cache_dir, key))
     decomposition = DecompositionSettings()

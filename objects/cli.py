@@ -24,6 +24,7 @@ from objects.split import SPLITS
 
 def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     objects = subparsers.add_parser("objects", help="fractured-object benchmark assets")
+    objects.set_defaults(func=run)  # the runtime CLI dispatches through args.func
     sub = objects.add_subparsers(dest="objects_command", required=True)
 
     build = sub.add_parser("build", help="build (or find in the cache) N instances of each category")
@@ -158,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m objects.cli")
     add_subcommands(parser.add_subparsers(dest="command", required=True))
-    return run(parser.parse_args(["objects", *(argv if argv is not None else sys.argv[1:])]))
+    args = parser.parse_args(["objects", *(argv if argv is not None else sys.argv[1:])])
+    return args.func(args)
 
 
 if __name__ == "__main__":

@@ -140,6 +140,15 @@ _FRACTURE_DIR = re.compile(r"^fractured_(\d+)$")
 _PIECE_FILE = re.compile(r"^piece_(\d+)\.obj$")
 
 
+def breaking_bad_location(piece_file: Path) -> tuple[str, str, int] | None:
+    """(category, shape, k) when `piece_file` sits at `<category>/<shape>/fractured_<k>/piece_<i>.obj`."""
+    path = Path(piece_file)
+    match = _FRACTURE_DIR.match(path.parent.name)
+    if not _PIECE_FILE.match(path.name) or match is None or len(path.parents) < 3:
+        return None
+    return path.parents[2].name, path.parents[1].name, int(match.group(1))
+
+
 def breaking_bad_fractures(root: Path, categories: tuple[str, ...] | None = None) -> Iterator[BreakingBadFracture]:
     """Walk a decompressed Breaking Bad tree: `<root>/<category>/<shape>/fractured_<k>/piece_<i>.obj`."""
     root = Path(root)

@@ -46,12 +46,14 @@ def test_same_spec_gives_same_key_and_bytes_in_another_cache(statue_asset, tmp_p
 
 
 def test_other_seed_or_settings_give_other_keys():
-    plan = build_module.plan_build
-    from objects.cache import cache_key
-    base = cache_key(plan(ObjectSpec(category="Statue", instance=1)).inputs)
-    assert base != cache_key(plan(ObjectSpec(category="Statue", instance=1, seed=1)).inputs)
-    assert base != cache_key(plan(ObjectSpec(category="Statue", instance=1, density=700.0)).inputs)
-    assert base != cache_key(plan(ObjectSpec(category="Statue", instance=2)).inputs)
+    def key(**fields) -> str:
+        return build_module.asset_key(build_module.plan_build(ObjectSpec(**fields)))
+
+    base = key(category="Statue", instance=1)
+    assert base == key(category="Statue", instance=1)
+    others = [key(category="Statue", instance=1, seed=1), key(category="Statue", instance=1, density=700.0),
+              key(category="Statue", instance=1, pieces=3), key(category="Statue", instance=2)]
+    assert len({base, *others}) == 5
 
 
 def test_cache_hit_is_fast_and_does_not_rebuild(statue_asset, objects_cache, monkeypatch):
@@ -73,7 +75,7 @@ def test_interrupted_build_leaves_no_entry(tmp_path, monkeypatch):
     spec = ObjectSpec(category="Cup", instance=0)
     with pytest.raises(KeyboardInterrupt):
         load_asset(spec, tmp_path)
-    key = build_module.cache_key(build_module.plan_build(spec).inputs)
+    key = build_module.asset_key(build_module.plan_build(spec))
     assert not entry_dir(tmp_path, key).exists()
     assert not list(tmp_path.rglob(".tmp-*"))
 

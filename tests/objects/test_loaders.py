@@ -107,6 +107,7 @@ def test_breaking_bad_layout(cut_cylinder_files, tmp_path):
     first = fractures[0]
     asset = load_asset(ObjectSpec(piece_files=list(first.piece_files)), tmp_path / "cache")
     assert asset.split == "external" and len(asset.pieces) == 2
+    assert asset.category == "Mug" and asset.id.startswith("bb-Mug-shape_a-f0-")
     assert all(p.seam_face_mask.any() for p in asset.pieces)
     with pytest.raises(ObjectError, match="fractured_0 has 0 piece_<i>.obj files"):
         list(breaking_bad_fractures(root))
