@@ -30,6 +30,13 @@ class PieceAsset:
         with np.load(self.mesh_file) as data:
             return trimesh.Trimesh(data["vertices"], data["faces"], process=False)
 
+    def sample_surface(self, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`count` area-uniform surface points of the piece (body frame), their face normals, and
+        whether each lies on a seam face: the per-part clouds and seam labels a model trains on."""
+        mesh = self.mesh()
+        points, faces = trimesh.sample.sample_surface(mesh, count, seed=seed)
+        return points, mesh.face_normals[faces], self.seam_face_mask[faces]
+
     def collision_meshes(self) -> list[trimesh.Trimesh]:
         return [trimesh.load(p, file_type="obj", process=False, force="mesh") for p in self.collision_objs]
 

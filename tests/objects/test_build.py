@@ -93,3 +93,14 @@ def test_record_json_has_no_absolute_cache_paths(statue_asset):
     text = (statue_asset.directory / "record.json").read_text()
     assert str(statue_asset.directory) not in text
     assert json.loads(text)["cache_key"] == statue_asset.cache_key
+
+
+def test_surface_samples_carry_seam_labels(statue_asset):
+    piece = statue_asset.pieces[0]
+    points, normals, on_seam = piece.sample_surface(2048, seed=1)
+    assert points.shape == (2048, 3) and normals.shape == (2048, 3) and on_seam.dtype == bool
+    assert 0 < on_seam.mean() < 0.9
+    np.testing.assert_array_equal(points, piece.sample_surface(2048, seed=1)[0])
+    other = statue_asset.pieces[1].mesh()
+    _, distance, _ = trimesh.proximity.closest_point(other, points[on_seam][:200])
+    assert np.median(distance) < 1e-6  # seam points of one piece lie on the other piece

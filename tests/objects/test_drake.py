@@ -51,3 +51,31 @@ def test_piece_pair_settles_on_the_table_without_exploding(statue_asset):
         assert TABLE_TOP - 0.002 < points[:, 2].min() < TABLE_TOP + 0.003  # resting on, not in, the table
         com = X.multiply(piece.com)
         assert np.linalg.norm(com[:2] - side) < 0.1  # stayed on its robot's side
+
+
+def _register_with_renderer(piece):
+    from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams, Role
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=1e-3)
+    scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
+    add_piece(plant, piece, piece.name, friction=0.8)
+    plant.Finalize()
+    return len(scene_graph.model_inspector().GetAllGeometryIds(Role.kPerception))
+
+
+def test_visual_objs_are_accepted_by_the_vtk_renderer(statue_asset, tmp_path):
+    import dataclasses
+
+    import pytest
+
+    for piece in statue_asset.pieces:
+        assert _register_with_renderer(piece) == 1
+    # the same mesh without normals is what VTK rejects: the check above can fail
+    lines = statue_asset.pieces[0].visual_obj.read_text().splitlines()
+    stripped = [ln for ln in lines if ln.startswith("v ")] + [
+        "f " + " ".join(t.split("//")[0] for t in ln.split()[1:]) for ln in lines if ln.startswith("f ")]
+    bare = tmp_path / "no_normals.obj"
+    bare.write_text("\n".join(stripped) + "\n")
+    with pytest.raises(Exception, match="normals"):
+        _register_with_renderer(dataclasses.replace(statue_asset.pieces[0], visual_obj=bare))
