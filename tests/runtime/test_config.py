@@ -72,21 +72,29 @@ def test_joint_position_outside_limits(robot_yaml, tmp_path):
     assert path == "arms[0].q0" and "joint 4" in msg and line == line_of(p, "0.0, 0.5")
 
 
-def test_unknown_skill_param_is_caught_before_running(robot_yaml, tmp_path):
-    p = mutate(robot_yaml, tmp_path, "left: {named: ready, gripper: open}", "left: {named: ready, griper: open}")
+MOVE_YAML = Path(__file__).resolve().parents[2] / "configs" / "move.yaml"
+
+
+def test_every_shipped_config_validates(root):
+    for path in [root / "robot.yaml", *sorted((root / "configs").glob("*.yaml"))]:
+        load_config(path)
+
+
+def test_unknown_skill_param_is_caught_before_running(tmp_path):
+    p = mutate(MOVE_YAML, tmp_path, "left: {named: ready, gripper: open}", "left: {named: ready, griper: open}")
     line, path, msg = issue_of(p)
     assert path == "task.states.ready.params.arms.left.griper" and "gripper" in msg
     assert line == line_of(p, "griper")
 
 
-def test_unknown_skill_impl(robot_yaml, tmp_path):
-    p = mutate(robot_yaml, tmp_path, "skill: move", "skill: move\n      impl: magic")
+def test_unknown_skill_impl(tmp_path):
+    p = mutate(MOVE_YAML, tmp_path, "skill: move", "skill: move\n      impl: magic")
     _, path, msg = issue_of(p)
     assert path.endswith(".impl") and "magic" in msg
 
 
-def test_bad_transition_target(robot_yaml, tmp_path):
-    p = mutate(robot_yaml, tmp_path, "succeeded: reach,", "succeeded: reech,")
+def test_bad_transition_target(tmp_path):
+    p = mutate(MOVE_YAML, tmp_path, "succeeded: reach,", "succeeded: reech,")
     line, path, msg = issue_of(p)
     assert path == "task.states.ready.transitions.succeeded" and "reech" in msg
 
