@@ -19,6 +19,8 @@ BUILTIN: dict[tuple[str, str], str] = {
     ("assemble", "heuristic"): "skills.assemble:HeuristicAssemble",
     ("assemble", "oracle"): "skills.assemble:OracleAssemble",
     ("assemble", "service"): "skills.assemble:ServiceAssemble",
+    ("cap_close", "heuristic"): "skills.cap_close:HeuristicCapClose",
+    ("cap_close", "oracle"): "skills.cap_close:OracleCapClose",
 }
 
 
