@@ -3,9 +3,9 @@ the content-addressed cache."""
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from collections.abc import Callable
 
 import manifold3d as mf
 import numpy as np
@@ -15,7 +15,7 @@ from objects.asset import AssetRecord
 from objects.cache import build_entry, cache_key, entry_dir, file_digest, is_built
 from objects.decompose import DECOMPOSE_VERSION, DecompositionSettings
 from objects.errors import ObjectError
-from objects.fracture import FRACTURE_VERSION, Fragment, FractureSettings, fracture, seam_neighbours
+from objects.fracture import FRACTURE_VERSION, FractureSettings, Fragment, fracture, seam_neighbours
 from objects.shapes import SHAPE_VERSION, make_shape
 from objects.spec import ObjectSpec
 from objects.split import split_of

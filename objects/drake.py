@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Convex, Mesh, ProximityProperties
+from pydrake.geometry import AddContactMaterial, Convex, Mesh, ProximityProperties
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import RigidBody, RotationalInertia, SpatialInertia
-from pydrake.geometry import AddContactMaterial
-from pydrake.math import RigidTransform
 
 from objects.asset import PieceAsset
 

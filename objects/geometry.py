@@ -61,13 +61,6 @@ def capsule(a: np.ndarray, b: np.ndarray, radius: float, segments: int = 16) -> 
     return tube(np.array([a, b]), np.array([radius, radius]), segments)
 
 
-def arc_points(center: np.ndarray, radius_xz: tuple[float, float], angles: np.ndarray) -> np.ndarray:
-    """Points of an elliptical arc in the x-z plane around `center` (angles in rad, 0 = +x)."""
-    return np.column_stack(
-        [center[0] + radius_xz[0] * np.cos(angles), np.full_like(angles, center[1]), center[2] + radius_xz[1] * np.sin(angles)]
-    )
-
-
 def to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
     mesh = solid.to_mesh64()
     return trimesh.Trimesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts), process=False)

@@ -21,7 +21,6 @@ import numpy as np
 from objects.categories import CATEGORIES
 from objects.errors import ObjectError
 from objects.geometry import (
-    arc_points,
     capsule,
     ellipsoid,
     profile_region,

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 import trimesh
+
 from objects import CATEGORIES, ObjectError
 from objects.fracture import FractureSettings, fracture, seam_neighbours
 from objects.shapes import make_shape

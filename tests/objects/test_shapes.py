@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from objects import CATEGORIES, NOVEL_CATEGORIES, ObjectError, TRAIN_CATEGORIES
+from objects import CATEGORIES, NOVEL_CATEGORIES, TRAIN_CATEGORIES, ObjectError
 from objects.geometry import to_trimesh
 from objects.shapes import make_shape
 

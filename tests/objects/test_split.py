@@ -1,6 +1,6 @@
 import pytest
 
-from objects import NOVEL_CATEGORIES, ObjectError, TRAIN_CATEGORIES
+from objects import NOVEL_CATEGORIES, TRAIN_CATEGORIES, ObjectError
 from objects.split import instances_in_split, split_of
 
 
