@@ -71,7 +71,7 @@ def _set_inertial(link: ET.Element, mass: float, com: tuple, inertia: tuple) -> 
 # the two fingers hold it on a single line about which it pivots freely under its own weight; several
 # pad points per finger give the grip torsional friction, as a real pad's contact area does.
 PAD_SPHERE_RADIUS_M = 0.002
-PAD_SPHERES_XZ = tuple((x, z) for x in (-0.007, 0.0, 0.007) for z in (0.038, 0.0455, 0.053))
+PAD_SPHERES_XZ = tuple((x, z) for x in (-0.007, 0.007) for z in (0.039, 0.052))
 # The rest of the finger, recessed behind the pad surface (y = 0 is the pad's contact plane).
 FINGER_BODY_BOX = ((0.0, 0.0145, 0.027), (0.021, 0.023, 0.054))  # centre, size
 
