@@ -159,10 +159,13 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         if backend is not None and ctx is not None:  # the assembly verdict: runtime/assembly_metrics.py
             from runtime.assembly_metrics import fill_verdict
 
-            fill_verdict(verdict, backend.truth(), ctx.blackboard.get("asset"), cfg, ctx.blackboard)
+            try:
+                fill_verdict(verdict, backend.truth(), ctx.blackboard.get("asset"), cfg, ctx.blackboard)
+            except Exception:  # noqa: BLE001 - a metric that fails must not lose the verdict
+                recorder.event("computing the assembly metrics failed:\n" + traceback.format_exc(), "ERROR")
         recorder.event(f"verdict: {status}" + (f" in {failed_state}" if failed_state else "") + f": {reason}",
                        "INFO" if status == "succeeded" else "ERROR", path="/task/verdict")
-        recorder.log("/metrics/verdict", rr.TextDocument(verdict.to_json(), media_type="text/markdown"))
+        recorder.log("/metrics/verdict", rr.TextDocument(f"```json\n{verdict.to_json()}\n```", media_type="text/markdown"))
         recorder.close()
         verdict.write(run_dir / "verdict.json")
         if backend is not None:
