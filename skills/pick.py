@@ -130,6 +130,20 @@ def close_gripper(ctx, arms: list[str], force: float, max_s: float = 1.0) -> Gen
                         all(abs(ctx.state(a).gripper_speed) < 5e-3 for a in arms))
 
 
+FINGER_PAD_HALF_X, FINGER_PAD_HALF_Z = 0.01, 0.012  # the fingertip pads, TCP frame (x across, z along the approach)
+OPENING_MARGIN_M = 0.02  # open this much wider than the material between the pads
+
+
+def pregrasp_width(points_G: np.ndarray) -> float:
+    """How far to open for a grasp (m): the material between the pads (points in the TCP frame, y the
+    finger line) plus a margin, so the fingers do not land on material beside it; fully open when unsure."""
+    between = points_G[(np.abs(points_G[:, 0]) <= FINGER_PAD_HALF_X) & (np.abs(points_G[:, 2]) <= FINGER_PAD_HALF_Z)
+                       & (np.abs(points_G[:, 1]) < panda.GRIPPER_WIDTH_MAX / 2)]
+    if len(between) == 0:
+        return panda.GRIPPER_WIDTH_MAX
+    return float(min(panda.GRIPPER_WIDTH_MAX, 2 * np.max(np.abs(between[:, 1])) + OPENING_MARGIN_M))
+
+
 def log_grasps(ctx, path: str, grasps: list[GraspPose], colour: tuple[int, int, int], length: float = 0.05) -> None:
     """Draw grasps as approach arrows (ending at the TCP) and x-axis ticks."""
     if not grasps:
@@ -230,7 +244,10 @@ class PickSkill(Skill):
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
             f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
-        yield from ctx.gripper({arm: (panda.GRIPPER_WIDTH_MAX, None) for arm in active})
+        seen = ctx.blackboard[OBSERVATION_KEY]
+        widths = {arm: pregrasp_width((seen.parts[c[0].part].points - c[0].X_WG[:3, 3]) @ c[0].X_WG[:3, :3])
+                  for arm, c in chosen.items()}
+        yield from ctx.gripper({arm: (widths[arm], None) for arm in active})
         if not (yield from ctx.move_joints({arm: c[3] for arm, c in chosen.items()}, p.speed)):
             return Result.fail("hover joint goal outside the joint range")
         if not (yield from ctx.move_joints({arm: c[1] for arm, c in chosen.items()}, p.speed)):

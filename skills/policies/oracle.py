@@ -6,8 +6,8 @@ Grasps are scored on the true mesh, at the true pose, with a box model of the Pa
 approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
 material between the pads, nothing where the open fingers or the palm would be, fingertips above the
 table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
-hand must sit behind its piece, on the far side from the seam (the approach within ~65 deg of the
-assembly motion), or the two hands would meet before the pieces do. Among those: near the piece's
+hand (fingers, palm, wrist) must stay on its piece's side of the plane between the pieces, or the two
+hands would meet before the pieces do. Among those: near the piece's
 centre of mass (little torque to slip), as much along the assembly motion as possible, top-down on the
 table, and pointing away from the arm's base (reachable). Approaches tried per contact point: top-down,
 along the inward normal, along the direction that becomes the assembly motion at the alignment pose, and
@@ -21,10 +21,18 @@ from hw.backend import GroundTruth
 from perception.observation import Observation
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
+from skills.pick import pregrasp_width
 
 PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012
 FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
 PALM_HALF_X, PALM_HALF_Y = 0.035, 0.11
+MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
+PALM_DEPTH, WRIST_HALF, WRIST_END = 0.08, 0.045, 0.21  # the hand behind the fingers, then link 7's flange
+# The corners of the hand's boxes (fingers open, palm, wrist) in the TCP frame.
+HAND_CORNERS = np.array([[sx * hx, sy * hy, z] for hx, hy, zs in (
+    (PAD_HALF_X, FINGER_OPEN_HALF + FINGER_THICK, (PAD_HALF_Z, -FINGER_LEN)),
+    (PALM_HALF_X, PALM_HALF_Y, (-FINGER_LEN, -FINGER_LEN - PALM_DEPTH)),
+    (WRIST_HALF, WRIST_HALF, (-FINGER_LEN - PALM_DEPTH, -WRIST_END))) for z in zs for sx in (-1, 1) for sy in (-1, 1)])
 
 
 class OracleParams(BaseModel):
@@ -34,8 +42,10 @@ class OracleParams(BaseModel):
     n_candidates: int = Field(12, ge=1, le=64)
     lift_m: float = Field(0.25, ge=0.05, le=0.8, description="alignment pose height above the table")
     table_clearance_m: float = Field(0.004, ge=0.0)
-    min_behind: float = Field(0.4, ge=-1.0, le=1.0, description="least cosine between the approach at the "
+    min_behind: float = Field(0.0, ge=-1.0, le=1.0, description="least cosine between the approach at the "
                               "alignment pose and the piece's assembly motion")
+    seam_margin_m: float = Field(0.005, ge=-0.05, le=0.05, description="how far the hand may reach past the "
+                                 "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
 
 
@@ -131,9 +141,11 @@ class OraclePolicy(Policy):
                             candidates=candidates, source=self.name)
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
-                         motion: np.ndarray, other: np.ndarray, rng: np.random.Generator) -> list[GraspPose]:
+                         motion: np.ndarray, other: np.ndarray, rng: np.random.Generator,
+                         relaxed: bool = False) -> list[GraspPose]:
         """Scored grasps of `part` (at X_WP) for `arm`, best first. `motion`: the world direction the piece
-        moves to assemble, at the alignment pose; `other`: the other piece's surface points (object frame)."""
+        moves to assemble, at the alignment pose; `other`: the other piece's surface points (object frame).
+        `relaxed` (when nothing passes): the hand may cross the plane between the pieces."""
         piece = self.asset.piece(part)
         mesh = piece.mesh()
         cloud, _ = _sample_surface(mesh, 3000, rng)
@@ -144,12 +156,14 @@ class OraclePolicy(Policy):
         com_w = X_WP[:3, :3] @ np.asarray(piece.com, float) + X_WP[:3, 3]
         other_w = other @ X_WP[:3, :3].T + X_WP[:3, 3]  # where the other piece would be, assembled to this one
         behind_w = X_WP[:3, :3] @ alignment[:3, :3].T @ motion  # the assembly motion, seen on the table
+        centre = np.mean([np.asarray(p.com, float) for p in self.asset.pieces[:2]], axis=0)
+        seam = (float(behind_w @ (X_WP[:3, :3] @ centre + X_WP[:3, 3])), behind_w)  # the plane between the pieces
         size = float(np.linalg.norm(mesh.extents))
         scored: list[tuple[float, GraspPose]] = []
         for contact, normal in zip(contacts_w, normals_w):
             for approach in self._approaches(normal, behind_w):
                 behind = float(approach @ behind_w)  # the approach at the alignment pose, along the motion
-                if behind < self.params.min_behind:
+                if behind < self.params.min_behind and not relaxed:
                     continue
                 x0 = _unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
                 for depth in (0.008, 0.018):
@@ -158,9 +172,12 @@ class OraclePolicy(Policy):
                         X = np.eye(4)
                         X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
                         X[:3, 3] = contact + depth * approach
-                        score = self._score(X, cloud_w, other_w, com_w, size, alignment, X_WP, behind, arm)
+                        score = self._score(X, cloud_w, other_w, com_w, size, alignment, X_WP, behind,
+                                            None if relaxed else seam, arm)
                         if score is not None:
                             scored.append((score, GraspPose(part, X, contact, score)))
+        if not scored and not relaxed:  # better a grasp that may meet the other hand than none
+            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True)
         if not scored:
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")
@@ -187,22 +204,26 @@ class OraclePolicy(Policy):
         return out
 
     def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, other_w: np.ndarray, com_w: np.ndarray, size: float,
-               alignment: np.ndarray, X_WP: np.ndarray, behind: float, arm: str) -> float | None:
+               alignment: np.ndarray, X_WP: np.ndarray, behind: float, seam: tuple[float, np.ndarray] | None,
+               arm: str) -> float | None:
         R, t = X_WG[:3, :3], X_WG[:3, 3]
         p = (cloud_w - t) @ R  # piece points in the gripper frame
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
-        pads = (np.abs(x) <= PAD_HALF_X) & (np.abs(z) <= PAD_HALF_Z)
+        pads = (np.abs(x) <= PAD_HALF_X) & (np.abs(z) <= PAD_HALF_Z) & (np.abs(y) < FINGER_OPEN_HALF)  # between the fingers
         if pads.sum() < 5:
             return None
         span_lo, span_hi = y[pads].min(), y[pads].max()
-        if not 0.006 <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
+        if not MIN_SPAN_M <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
             return None
+        open_half = pregrasp_width(p[pads]) / 2  # as far as `pick` opens the fingers for it
         finger_band = (np.abs(x) <= PAD_HALF_X + 0.002) & (z >= -FINGER_LEN) & (z <= PAD_HALF_Z)
-        if np.any(finger_band & (np.abs(y) >= FINGER_OPEN_HALF - 0.003)):
+        if np.any(finger_band & (np.abs(y) >= open_half - 0.003) & (np.abs(y) <= open_half + FINGER_THICK)):
             return None  # the open fingers would land on the piece
         if np.any((z < -FINGER_LEN) & (np.abs(x) <= PALM_HALF_X) & (np.abs(y) <= PALM_HALF_Y)):
             return None  # the palm would
-        if self._in_hand(other_w, X_WG, self.params.hand_clearance_m):
+        if seam is not None and float(np.max((HAND_CORNERS @ R.T + t) @ seam[1])) > seam[0] + self.params.seam_margin_m:
+            return None  # at the alignment pose the hand would reach across to the other piece's side
+        if seam is not None and self._in_hand(other_w, X_WG, self.params.hand_clearance_m):
             return None  # assembled, the other piece would run into this hand
         corners = np.array([[sx * PALM_HALF_X, sy * (FINGER_OPEN_HALF + FINGER_THICK), sz]
                             for sx in (-1, 1) for sy in (-1, 1) for sz in (PAD_HALF_Z, -FINGER_LEN)])
@@ -227,5 +248,5 @@ class OraclePolicy(Policy):
         x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
         fingers = (x <= PAD_HALF_X + margin) & (y <= FINGER_OPEN_HALF + FINGER_THICK + margin) & \
             (z >= -FINGER_LEN - margin) & (z <= PAD_HALF_Z + margin)
-        palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - 0.08) & (x <= PALM_HALF_X + margin) & (y <= PALM_HALF_Y + margin)
+        palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X + margin) & (y <= PALM_HALF_Y + margin)
         return bool(np.any(fingers | palm))
