@@ -1,0 +1,45 @@
+"""`runtime eval` bookkeeping: the split's episodes spread over its categories, the per-category table of
+both metrics with the per-phase failure breakdown, and results.json / results.csv with one row per episode."""
+from __future__ import annotations
+
+import csv
+import json
+
+from objects.categories import NOVEL_CATEGORIES, TRAIN_CATEGORIES
+from runtime.evaluate import episode_specs, format_table, summarise, write_results
+
+
+def _row(seed: int, category: str, paper: bool, strict: bool, phase: str | None) -> dict:
+    return {"seed": seed, "category": category, "instance": 0, "status": "failed" if phase else "succeeded",
+            "failed_state": phase, "failed_phase": phase, "reason": "r", "delta_p_m": 0.01, "delta_q_deg": 5.0,
+            "bad_contacts": ["left:a-b"] if phase == "assemble" else [], "success_paper": paper,
+            "success_strict": strict, "sim_time": 9.0, "wall_time": 20.0 + seed, "run_dir": ""}
+
+
+def test_episodes_cycle_through_the_split_categories_with_distinct_instances():
+    specs = episode_specs("novel_instances", 2 * len(TRAIN_CATEGORIES) + 1)
+    assert [s.seed for s in specs] == list(range(len(specs)))
+    assert [s.category for s in specs[: len(TRAIN_CATEGORIES)]] == list(TRAIN_CATEGORIES)
+    first, second = specs[0], specs[len(TRAIN_CATEGORIES)]
+    assert first.category == second.category and first.instance != second.instance
+    assert {s.category for s in episode_specs("novel_categories", 4)} <= set(NOVEL_CATEGORIES)
+
+
+def test_summary_table_and_result_files(tmp_path):
+    rows = [_row(0, "Mug", True, True, None), _row(1, "Mug", True, False, None),
+            _row(2, "Bowl", False, False, "pick"), _row(3, "Bowl", False, False, "assemble")]
+    summary = summarise(rows)
+    assert summary["categories"]["Mug"] == {"episodes": 2, "success_paper": 1.0, "success_strict": 0.5}
+    assert summary["categories"]["Bowl"]["success_paper"] == 0.0
+    assert summary["overall"] == {"episodes": 4, "success_paper": 0.5, "success_strict": 0.25}
+    assert summary["failed_phases"] == {"pick": 1, "assemble": 1}
+    table = format_table(summary)
+    assert "Mug" in table and " 50.0%" in table and "25.0%" in table and "pick: 1" in table
+    write_results(tmp_path, rows, summary)
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["summary"]["overall"]["episodes"] == 4 and len(saved["episodes"]) == 4
+    with open(tmp_path / "results.csv") as f:
+        table_rows = list(csv.DictReader(f))
+    assert [r["seed"] for r in table_rows] == ["0", "1", "2", "3"]
+    assert table_rows[3]["bad_contacts"] == "left:a-b" and table_rows[2]["failed_phase"] == "pick"
+    assert {"seed", "category", "instance", "delta_p_m", "delta_q_deg", "wall_time"} <= set(table_rows[0])
