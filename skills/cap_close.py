@@ -45,6 +45,7 @@ SEATED_TOP_ABOVE_RIM_M = 0.0035  # objects/bottle_cap.py: CEILING_GAP + CAP_TOP
 ARM_LINKS_OVER_TABLE = ("panda_link3", "panda_link4", "panda_link5", "panda_link6")  # link7 sits at the TCP's height
 LINK_TABLE_CLEARANCE_M = 0.1  # their origins this far above the table (the wrist's links are ~8 cm across)
 PAD_HALF_HEIGHT_M = 0.01
+SET_DOWN_EXTRA_M = 0.005  # set-down goal below the table contact: blocked there, then held
 SEARCH_BACKOFF_M = 0.003  # a blocked probe backs up this far before the next
 YAWS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
 
@@ -59,11 +60,12 @@ class Upright:
     axis: np.ndarray
     bottom_z: float
     profile: np.ndarray
+    rotation: np.ndarray | None = None  # the piece frame's, where known (truth); else the turn is arbitrary
 
     def frame(self) -> np.ndarray:
-        """A frame at `top` with z along the axis (the turn about it is arbitrary)."""
+        """A frame at `top` with z along the axis."""
         X = np.eye(4)
-        X[:3, :3] = _frame_with_z(self.axis)
+        X[:3, :3] = _frame_with_z(self.axis) if self.rotation is None else self.rotation
         X[:3, 3] = self.top
         return X
 
@@ -140,7 +142,8 @@ def upright_from_truth(X_WP: np.ndarray, vertices: np.ndarray, slice_m: float = 
         if inside.any():
             rows.append(((X_WP @ [0, 0, z0 + 0.5 * slice_m, 1.0])[2], float(radial[inside].max())))
     world = vertices @ X_WP[:3, :3].T + X_WP[:3, 3]
-    return Upright((X_WP @ [0.0, 0.0, local_top, 1.0])[:3], X_WP[:3, 2].copy(), float(world[:, 2].min()), np.array(rows))
+    return Upright((X_WP @ [0.0, 0.0, local_top, 1.0])[:3], X_WP[:3, 2].copy(), float(world[:, 2].min()),
+                   np.array(rows), X_WP[:3, :3].copy())
 
 
 def seating_error(X_bottle: np.ndarray, X_cap: np.ndarray, top_local_z: float) -> tuple[float, float, float]:
@@ -167,6 +170,8 @@ class Held:
 class CapCloseParams(SkillParams):
     meet_xy: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
     bottle_lift_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    set_down: bool = True  # stand the carried bottle back on the table (keep holding it) for the insertion
+    carry_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
     bottle_grasp_height: Annotated[float, Field(gt=0.1, lt=0.9)] = 0.45  # of the bottle's height, preferred
     bottle_min_grasp_z_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.05  # above the table (palm clearance)
     max_grasp_radius_m: Annotated[float, Field(gt=0.01, le=0.04)] = 0.036
@@ -397,22 +402,29 @@ class CapCloseSkill(Skill):
         if q_b is None:
             return f"no IK solution to carry the bottle to meet_xy {p.meet_xy}"
         X_GK = self.measure_in_hand("cap", c_arm, held["cap"])
-        wait = self._cap_goal(c_arm, rim, np.array([0.0, 0.0, 1.0]), X_GK, p.hover_m)
+        wait = self._cap_goal(c_arm, Upright(rim, np.array([0.0, 0.0, 1.0]), 0.0, np.zeros((0, 2))), X_GK, p.hover_m)
         if wait is None:
             return f"no IK solution for {c_arm} to hold the cap {p.hover_m} m above the neck"
-        if not (yield from move_or_block(ctx, {b_arm: q_b, c_arm: wait[1]}, p.speed)):
+        if not (yield from move_or_block(ctx, {b_arm: q_b, c_arm: wait[1]}, p.carry_speed)):
             return "an arm was held back on its way to the meeting point"
+        if p.set_down:  # back on the table, still held: the table carries the push of the insertion
+            down = bottle_goal.copy()
+            down[2, 3] -= p.bottle_lift_m + SET_DOWN_EXTRA_M
+            q_down = self._ik_clear(b_arm, down, q_b)
+            if q_down is None:
+                return "no IK solution to set the bottle down at meet_xy"
+            yield from move_or_block(ctx, {b_arm: q_down}, p.approach_speed)
+            ctx.controller.move_to(b_arm, ctx.state(b_arm).q, 0.5)  # stand, do not press
         ctx.log("cap_close: bottle at the meeting point, cap above it")
         yield from ctx.wait(p.settle_s)
         return ""
 
-    def _cap_goal(self, arm: str, rim: np.ndarray, axis: np.ndarray, X_GK: np.ndarray, height: float,
+    def _cap_goal(self, arm: str, neck: Upright, X_GK: np.ndarray, height: float,
                   seed: np.ndarray | None = None, precise: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
-        """(X_WG, q) that put the cap's top `height` above its seated place over `rim`, its axis along `axis`;
-        the first turn about the axis with an IK solution."""
-        seated = np.eye(4)
-        seated[:3, :3] = _frame_with_z(axis)
-        seated[:3, 3] = rim + axis * (SEATED_TOP_ABOVE_RIM_M + height)
+        """(X_WG, q) that put the cap's top `height` above its seated place on `neck`, its axis along the
+        neck's; the first turn about the axis with an IK solution (the bottle's own turn first, where known)."""
+        seated = neck.frame()
+        seated[:3, 3] = neck.top + neck.axis * (SEATED_TOP_ABOVE_RIM_M + height)
         for yaw in np.radians(YAWS_DEG):
             X_WG = seated @ _turn_z(yaw) @ inverse(X_GK)
             q = self._ik(arm, X_WG, seed, precise)
@@ -434,7 +446,7 @@ class CapCloseSkill(Skill):
     def _insert(self, arm: str, neck: Upright, held: Held) -> Generator[None, None, Result]:
         ctx, p = self.ctx, self.params
         X_GK = self.measure_in_hand("cap", arm, held)
-        above = self._cap_goal(arm, neck.top, neck.axis, X_GK, p.approach_m, precise=True)
+        above = self._cap_goal(arm, neck, X_GK, p.approach_m, precise=True)
         if above is None:
             return Result.fail(f"no IK solution for {arm} with the cap {p.approach_m} m above the neck")
         X_above, q_above = above
@@ -443,7 +455,7 @@ class CapCloseSkill(Skill):
         yield from ctx.wait(p.settle_s)
         # correct the tracking error the encoders show (the controller's steady-state offset)
         X_GK = self.measure_in_hand("cap", arm, held)
-        above = self._cap_goal(arm, neck.top, neck.axis, X_GK, p.approach_m, q_above, precise=True)
+        above = self._cap_goal(arm, neck, X_GK, p.approach_m, q_above, precise=True)
         X_above = above[0] if above else X_above
         offset = X_above[:3, 3] - ctx.tcp_pose(arm)[:3, 3]
         ctx.log(f"cap_close: tracking error above the neck {np.round(offset * 1000, 2).tolist()} mm")
