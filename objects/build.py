@@ -78,7 +78,7 @@ def plan_build(spec: ObjectSpec, fracture_settings: FractureSettings = FractureS
             split="external", kind="fractured", source=str(path),
             inputs={**common, "file_sha256": digest, "suffix": path.suffix.lower(), "loader": loaders.LOADER_VERSION},
             make_fragments=lambda: fracture(
-                _scaled(loaders.load_whole_solid(path), spec.scale), spec.pieces,
+                loaders.load_whole_solid(path, spec.scale), spec.pieces,
                 _fracture_rng(int(digest[:8], 16), 0, spec.seed, spec.pieces), fracture_settings),
         )
     paths = [loaders.existing_file(p, f"piece file {i}") for i, p in enumerate(spec.piece_files or [])]

@@ -24,6 +24,8 @@ from objects.geometry import from_trimesh
 from objects.shapes import centred
 
 LOADER_VERSION = 1
+# A graspable household object, after `scale`: anything outside is almost surely in other units.
+MIN_EXTENT_M, MAX_EXTENT_M = 0.02, 1.0
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 
 
@@ -79,10 +81,22 @@ def to_solid(mesh: trimesh.Trimesh, path: Path) -> mf.Manifold:
     return solid
 
 
-def load_whole_solid(path: Path) -> mf.Manifold:
-    """A whole object from a mesh file, in its object frame (centroid at the origin, axes as in the file)."""
+def check_size(extent: float, scale: float, where: str) -> None:
+    if not MIN_EXTENT_M <= extent <= MAX_EXTENT_M:
+        raise ObjectError(
+            f"{where}: the object is {extent:.4g} m across after scale {scale:g}; expected {MIN_EXTENT_M}-{MAX_EXTENT_M} m "
+            f"(meshes are read as metres: set `scale`, e.g. 0.001 for millimetres)"
+        )
+
+
+def load_whole_solid(path: Path, scale: float = 1.0) -> mf.Manifold:
+    """A whole object from a mesh file, scaled, in its object frame (centroid at the origin, axes as
+    in the file)."""
     path = existing_file(path, "object file")
-    return centred(to_solid(load_mesh(path), path)).as_original()
+    mesh = load_mesh(path)
+    mesh.apply_scale(scale)
+    check_size(float(mesh.extents.max()), scale, f"object file {path}")
+    return centred(to_solid(mesh, path)).as_original()
 
 
 def mark_seams(meshes: list[trimesh.Trimesh], tolerance: float) -> list[np.ndarray]:
@@ -118,6 +132,7 @@ def load_piece_fragments(paths: list[Path], poses: list[np.ndarray] | None, scal
         meshes.append(mesh)
     for mesh in meshes:
         mesh.apply_scale(scale)
+    check_size(float(np.ptp(np.vstack([m.vertices for m in meshes]), axis=0).max()), scale, f"piece files {paths[0]}, ...")
     volumes = np.array([m.volume for m in meshes])
     centroid = (volumes[:, None] * np.array([m.center_mass for m in meshes])).sum(0) / volumes.sum()
     for mesh in meshes:

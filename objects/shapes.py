@@ -140,11 +140,9 @@ def bowl(rng: np.random.Generator) -> mf.Manifold:
     h, rim = rng.uniform(0.05, 0.085), rng.uniform(0.06, 0.085)
     foot_r, foot_h, p = rim * rng.uniform(0.3, 0.45), rng.uniform(0.006, 0.01), rng.uniform(0.45, 0.8)
     zs = np.linspace(foot_h, h, 6)
-    control = [(0.0, foot_r), (foot_h * 0.6, foot_r)] + [
-        (z, foot_r + (rim - foot_r) * ((z - foot_h) / (h - foot_h)) ** p + (0.0015 if i == 0 else 0.0))
-        for i, z in enumerate(zs)
+    control = [(0.0, foot_r), (foot_h * 0.6, foot_r), (foot_h, foot_r * 1.05)] + [
+        (z, foot_r + (rim - foot_r) * ((z - foot_h) / (h - foot_h)) ** p) for z in zs[1:]
     ]
-    control[2] = (foot_h, foot_r * 1.05)
     wall = rng.uniform(0.004, 0.006)
     return _vessel(control, wall, floor_z=foot_h + wall)
 

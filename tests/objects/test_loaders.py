@@ -35,6 +35,14 @@ def test_a_users_whole_object_becomes_an_external_asset(tmp_path):
     assert all(p.seam_face_mask.any() for p in asset.pieces)
 
 
+def test_wrong_units_are_caught(tmp_path):
+    path = tmp_path / "capsule_mm.obj"
+    _capsule().apply_scale(1000.0).export(path)
+    with pytest.raises(ObjectError, match=r"capsule_mm.obj: the object is 140 m across after scale 1; .*0.001 for millimetres"):
+        load_whole_solid(path)
+    assert load_whole_solid(path, scale=0.001).volume() == pytest.approx(_capsule().volume, rel=1e-6)
+
+
 def test_small_holes_are_repaired(tmp_path):
     box = trimesh.creation.box((0.05, 0.05, 0.05))
     holed = trimesh.Trimesh(box.vertices, box.faces[1:], process=False)
