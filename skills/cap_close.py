@@ -127,7 +127,7 @@ def cap_from_cloud(points: np.ndarray, table_z: float, disc_m: float = 0.002) ->
     disc = points[points[:, 2] > z_top - disc_m]
     if len(disc) < 8:
         raise PlanningError(f"the cap's top face shows only {len(disc)} points")
-    centre = disc[:, :2].mean(0)
+    centre = 0.5 * (disc[:, :2].min(0) + disc[:, :2].max(0))  # the mean leans towards the side seen below the rim
     radius = float(np.linalg.norm(disc[:, :2] - centre, axis=1).max())
     return Upright(np.r_[centre, z_top], np.array([0.0, 0.0, 1.0]), table_z, np.array([[0.5 * (z_top + table_z), radius]]))
 
