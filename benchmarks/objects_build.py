@@ -28,14 +28,16 @@ def main() -> None:
     parser.add_argument("--pieces", type=int, default=2)
     parser.add_argument("--hits", type=int, default=20, help="cache-hit loads per asset")
     args = parser.parse_args()
-    builds, hits, per_category, faces, hulls = [], [], {}, [], []
+    load_at_start = round(os.getloadavg()[0], 2)
+    builds, cpu, hits, per_category, faces, hulls = [], [], [], {}, [], []
     with tempfile.TemporaryDirectory() as cache:
         for category in CATEGORIES:
             for instance in range(args.instances_per_category):
                 spec = ObjectSpec(category=category, instance=instance, pieces=args.pieces)
-                start = time.perf_counter()
+                start, cpu_start = time.perf_counter(), time.process_time()
                 asset = load_asset(spec, Path(cache))
                 builds.append(time.perf_counter() - start)
+                cpu.append(time.process_time() - cpu_start)
                 per_category.setdefault(category, []).append(round(builds[-1], 2))
                 faces += [len(p.seam_face_mask) for p in asset.pieces]
                 hulls += [len(p.collision_objs) for p in asset.pieces]
@@ -46,6 +48,8 @@ def main() -> None:
     print(json.dumps({
         "build_s_median": round(statistics.median(builds), 3),
         "build_s_max": round(max(builds), 3),
+        "build_cpu_s_median": round(statistics.median(cpu), 3),  # one thread: unaffected by other load
+        "build_cpu_s_max": round(max(cpu), 3),
         "cache_hit_ms_median": round(statistics.median(hits), 3),
         "cache_hit_ms_max": round(max(hits), 3),
         "instances": len(builds),
@@ -57,7 +61,8 @@ def main() -> None:
         "targets": {"build_s": 10.0, "cache_hit_ms": 50.0},
         "conditions": {
             "machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
-            "omp_num_threads": os.environ["OMP_NUM_THREADS"], "load_average_1min_at_end": round(os.getloadavg()[0], 2),
+            "omp_num_threads": os.environ["OMP_NUM_THREADS"], "load_average_1min_at_start": load_at_start,
+            "load_average_1min_at_end": round(os.getloadavg()[0], 2),
             "builds": "sequential, fresh temporary cache",
         },
     }))

@@ -1,8 +1,10 @@
 """Convex decomposition of a fragment for collision (coacd), with settings fast enough for 2 cores.
 
 coacd's defaults take ~100 s for a 1k-face fragment here; with preprocessing off, a concavity
-threshold of 0.1 and 30 MCTS iterations a 1-5k-face fragment takes 0.5-4 s and keeps the seam's
-relief (a single convex hull would erase it, which is what Drake does to a `Mesh` collision shape).
+threshold of 0.1, 20 MCTS iterations of 15 nodes and 1000 samples, a 1-5k-face fragment takes
+0.3-3 s of one core and keeps the seam's relief in 5-20 convex parts (a single convex hull would
+erase it, which is what Drake does to a `Mesh` collision shape). Fewer samples/iterations than
+coacd's fast presets cut the CPU time by a third at the same part count and hull volume.
 """
 from __future__ import annotations
 
@@ -22,10 +24,10 @@ class DecompositionSettings:
     threshold: float = 0.1
     max_convex_hull: int = 20
     preprocess_mode: str = "off"
-    mcts_iterations: int = 30
-    mcts_nodes: int = 20
+    mcts_iterations: int = 20
+    mcts_nodes: int = 15
     mcts_max_depth: int = 3
-    resolution: int = 2000
+    resolution: int = 1000
     seed: int = 0
 
     def as_dict(self) -> dict:

@@ -7,8 +7,8 @@ import numpy as np
 import trimesh
 from scipy.interpolate import PchipInterpolator
 
-CIRCULAR_SEGMENTS = 40
-PROFILE_SAMPLES = 28
+CIRCULAR_SEGMENTS = 36
+PROFILE_SAMPLES = 24
 
 
 def smooth_profile(control: list[tuple[float, float]], n: int = PROFILE_SAMPLES) -> np.ndarray:

@@ -31,7 +31,7 @@ from objects.geometry import (
     vessel_regions,
 )
 
-SHAPE_VERSION = 1  # bump when any family changes: it is part of every cache key
+SHAPE_VERSION = 2  # bump when any family changes: it is part of every cache key
 
 
 def shape_rng(category: str, instance: int) -> np.random.Generator:
