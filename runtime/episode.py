@@ -113,8 +113,10 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             label = name if attempt == 0 else f"{name} (retry {attempt})"
             recorder.log("/task/state", rr.TextLog(f"enter {label}", level=rr.TextLogLevel.INFO))
             recorder.scalars("/task/state_index", machine.state_index if machine else 0)
+            phase_span(recorder, name, entering=True)
 
         def on_transition(tr: Transition) -> None:
+            phase_span(recorder, tr.state, entering=False)
             level = "INFO" if tr.outcome.value == "succeeded" else "WARN"
             recorder.event(f"{tr.state} -> {tr.target}: {tr.outcome.value}" + (f" ({tr.reason})" if tr.reason else ""),
                            level, path="/task/transitions")
@@ -219,6 +221,12 @@ def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger
             scene.tick(controller)
         backend.wait_tick()
         controller.read()
+
+
+def phase_span(recorder: Recorder, state: str, entering: bool) -> None:
+    """Each state a span on the timeline: `/task/phase/<state>` steps 0 -> 1 on entry and 1 -> 0 on exit."""
+    for value in ((0.0, 1.0) if entering else (1.0, 0.0)):
+        recorder.log(f"/task/phase/{state}", rr.Scalars(value))
 
 
 def write_resolved_config(cfg: RobotConfig, run_dir: Path) -> Path:

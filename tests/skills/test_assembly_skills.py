@@ -7,30 +7,50 @@ from pathlib import Path
 
 from runtime.config import load_config
 from runtime.episode import run_episode
+from runtime.recording_reader import entities, load_chunks
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run(overrides: list[str], tmp_path: Path, extra: list[str]):
     cfg = load_config(ROOT / "robot.yaml", [*overrides, *extra])
-    return run_episode(cfg, tmp_path).verdict
+    return run_episode(cfg, tmp_path)
+
+
+def _phase_values(chunks: list, phase: str) -> list[float]:
+    """The values of `/task/phase/<phase>` in logging order (the first state is entered before the clock's
+    first tick, so these rows may carry no time)."""
+    values: list[float] = []
+    for c in chunks:
+        if c.entity_path == f"/task/phase/{phase}" and not c.is_static:
+            rb = c.to_record_batch()
+            values += [float(v[0]) for v in rb.column("Scalars:scalars").to_pylist()]
+    return values
 
 
 def test_oracle_picks_aligns_and_assembles_the_box(box_overrides, tmp_path):
-    v = _run(box_overrides, tmp_path, [])
+    result = _run(box_overrides, tmp_path, ["recording.enabled=true"])
+    v = result.verdict
     states = [t["state"] for t in v.transitions if t["outcome"] == "succeeded"]
     assert states == ["pick", "align", "assemble"], v.transitions
     assert v.status == "succeeded"
     assert v.delta_p_m is not None and v.delta_p_m < 0.03, v.delta_p_m
     assert v.delta_q_deg < 15.0, v.delta_q_deg
     assert v.success_paper
+    assert "contact felt" in v.transitions[-1]["reason"], v.transitions[-1]  # stopped by feel, not by the plan
+    chunks = load_chunks(result.rrd)
+    for phase in ("pick", "align", "assemble"):  # each phase a span: 0 -> 1 on entry, 1 -> 0 on exit
+        assert _phase_values(chunks, phase) == [0.0, 1.0, 1.0, 0.0], phase
+    seen = entities(chunks)
+    assert {"/world/events/contact", "/world/plan/assembly_direction", "/world/pick/chosen/approach"} <= seen, seen
+    assert any(e.startswith("/world/plan/alignment_target/") for e in seen)
 
 
 def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
     # A finger gap wider than any side of the box (5 x 3.5 x 5 cm): every grasp check fails, every retry
     # takes the next candidate.
     v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.06", "task.states.pick.retries=2",
-                                    "task.states.pick.timeout_s=12"])
+                                    "task.states.pick.timeout_s=12"]).verdict
     picks = [t for t in v.transitions if t["state"] == "pick"]
     assert [t["attempt"] for t in picks] == [0, 1, 2]
     assert [t["target"] for t in picks] == ["pick", "pick", "fail"]
@@ -40,7 +60,7 @@ def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
 
 
 def test_a_timeout_ends_the_episode_in_its_phase(box_overrides, tmp_path):
-    v = _run(box_overrides, tmp_path, ["task.states.pick.timeout_s=0.5", "task.states.pick.retries=0"])
+    v = _run(box_overrides, tmp_path, ["task.states.pick.timeout_s=0.5", "task.states.pick.retries=0"]).verdict
     assert v.status == "failed"
     assert v.failed_state == "pick" and v.failed_phase == "pick"
     assert v.transitions[-1]["outcome"] == "timed_out"
