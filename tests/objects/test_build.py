@@ -8,6 +8,7 @@ import trimesh
 from objects import AssetRecord, ObjectError, ObjectSpec, load_asset
 from objects import build as build_module
 from objects.cache import entry_dir
+from objects.shapes import make_shape
 
 
 def _entry_bytes(record: AssetRecord) -> dict[str, bytes]:
@@ -103,3 +104,13 @@ def test_surface_samples_carry_seam_labels(statue_asset):
     other = statue_asset.pieces[1].mesh()
     _, distance, _ = trimesh.proximity.closest_point(other, points[on_seam][:200])
     assert np.median(distance) < 1e-6  # seam points of one piece lie on the other piece
+
+
+def test_multi_fragment_asset(objects_cache):
+    asset = load_asset(ObjectSpec(category="ToyFigure", instance=2, pieces=3), objects_cache)
+    assert asset.id == "ToyFigure-0002-s0-p3" and len(asset.pieces) == 3
+    assert {i for pair in asset.neighbours for i in pair} == {0, 1, 2}
+    meshes = [p.mesh() for p in asset.pieces]
+    assert all(m.is_watertight for m in meshes)
+    whole = make_shape("ToyFigure", 2).volume()
+    assert sum(m.volume for m in meshes) == pytest.approx(whole, rel=1e-6)
