@@ -5,7 +5,7 @@ seed: 0
 backend:
   kind: sim            # sim | franka (real robots; same config, plus backend.franka.hosts)
   sim:
-    time_step: 0.001   # plant step (s); the controller runs at controller.rate_hz over it
+    time_step: 0.002   # plant step (s): one SAP step per controller tick at 500 Hz (implicit PD keeps it stable)
     contact_approximation: lagged
 
 arms:

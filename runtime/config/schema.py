@@ -114,7 +114,7 @@ class ControllerConfig(Strict):
 
 
 class SimConfig(Strict):
-    time_step: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-3
+    time_step: Annotated[float, Field(gt=0.0, le=0.01)] = 2e-3
     contact_approximation: Literal["lagged", "sap", "similar"] = "lagged"
     # 0 = as fast as possible; 1 = wall-clock paced.
     realtime_rate: Annotated[float, Field(ge=0.0)] = 0.0

@@ -14,7 +14,7 @@ Loc = tuple[str | int, ...]
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
     from skills.registry import UnknownSkill, resolve
 
-    problems = _task_graph(cfg)
+    problems = _task_graph(cfg) + _timing(cfg)
     states = {}
     for name, st in cfg.task.states.items():
         loc: Loc = ("task", "states", name)
@@ -35,6 +35,20 @@ def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, st
         return cfg, problems
     task = cfg.task.model_copy(update={"states": states})
     return cfg.model_copy(update={"task": task}), []
+
+
+def _timing(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """The controller period must be a whole number of plant steps: a tick then advances the plant
+    exactly, and a command is never applied for a fraction of a step."""
+    if cfg.backend.kind != "sim":
+        return []
+    period, step = 1.0 / cfg.controller.rate_hz, cfg.backend.sim.time_step
+    ratio = period / step
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        return [(("backend", "sim", "time_step"),
+                 f"the controller period 1/{cfg.controller.rate_hz:g} Hz = {period * 1e3:g} ms must be a whole "
+                 f"multiple of the plant step {step * 1e3:g} ms")]
+    return []
 
 
 def _task_graph(cfg: RobotConfig) -> list[tuple[Loc, str]]:

@@ -127,3 +127,9 @@ def test_cli_check_exit_codes(robot_yaml, tmp_path):
     assert r.returncode == 2
     assert f"{bad}:{line_of(bad, 'rate_hz: 0')}: controller.rate_hz" in r.stderr
     assert not (tmp_path / "runs").exists(), "a bad config must start nothing"
+
+
+def test_controller_period_must_be_whole_plant_steps(robot_yaml):
+    line, path, msg = issue_of(robot_yaml, ["controller.rate_hz=300"])
+    assert path == "backend.sim.time_step" and "whole multiple" in msg
+    load_config(robot_yaml, ["controller.rate_hz=250"])
