@@ -37,7 +37,7 @@ from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import inverse, move_or_block, observe_parts, solve_ik_within_limits
 from skills.policy import PlanningError
 
-HELD_KEY = "cap_close/held"  # blackboard: role ("bottle" | "cap") -> Held
+HELD_KEY = "cap_close/held"  # blackboard: role ("bottle" | "cap") -> X_GK, its top frame in the TCP frame at the grasp
 ROLES_KEY = "cap_close/roles"  # blackboard: role -> arm
 PARTS_KEY = "parts"  # blackboard (as skills.pick): arm -> piece name, read by the verdict
 FINGERTIP_BELOW_TCP_M = 0.0115  # the pads' lowest point below the TCP (hw/panda/model.py pad grid)
@@ -161,12 +161,6 @@ def seating_error(X_bottle: np.ndarray, X_cap: np.ndarray, top_local_z: float) -
 
 
 # --- the skill ------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Held:
-    grasp: np.ndarray  # X_WG planned
-    X_GK: np.ndarray  # the piece's top frame (Upright.frame) in the TCP frame at the grasp
-
-
 class CapCloseParams(SkillParams):
     meet_xy: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
     bottle_lift_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
@@ -217,9 +211,9 @@ class CapCloseSkill(Skill):
     def measure(self, part: str, role: str) -> Upright:
         raise NotImplementedError
 
-    def measure_in_hand(self, role: str, arm: str, held: Held) -> np.ndarray:
-        """X_GK now (the piece's top frame in the measured TCP frame)."""
-        return held.X_GK
+    def measure_in_hand(self, role: str, arm: str, X_GK_at_grasp: np.ndarray) -> np.ndarray:
+        """X_GK now (the piece's top frame in the measured TCP frame); by default as measured at the grasp."""
+        return X_GK_at_grasp
 
     # -- execution -------------------------------------------------------------------------------------
     def run(self) -> Run:
@@ -230,7 +224,7 @@ class CapCloseSkill(Skill):
             roles = self._roles(bottle, cap)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
-        held: dict[str, Held] = ctx.blackboard.setdefault(HELD_KEY, {})
+        held: dict[str, np.ndarray] = ctx.blackboard.setdefault(HELD_KEY, {})
         ctx.blackboard[PARTS_KEY] = {roles["bottle"]: bottle, roles["cap"]: cap}
         if len(held) < 2:
             why = yield from self._pick(roles, {"bottle": bottle, "cap": cap}, held)
@@ -245,6 +239,9 @@ class CapCloseSkill(Skill):
             return Result.fail(f"measuring the neck: {exc}")
         ctx.log(f"cap_close: rim at {np.round(neck.top, 4).tolist()}, axis tilt "
                 f"{np.degrees(np.arccos(neck.axis[2])):.1f} deg")
+        if ctx.state(roles["cap"]).gripper_width < p.min_finger_gap_m:
+            held.pop("cap")  # a retry picks it up again
+            return Result.fail(f"{roles['cap']} lost the cap before the insertion")
         return (yield from self._insert(roles["cap"], neck, held["cap"]))
 
     def _roles(self, bottle: str, cap: str) -> dict[str, str]:
@@ -302,7 +299,7 @@ class CapCloseSkill(Skill):
             out.append(X)
         return out
 
-    def _pick(self, roles: dict[str, str], parts: dict[str, str], held: dict[str, Held]) -> Generator[None, None, str]:
+    def _pick(self, roles: dict[str, str], parts: dict[str, str], held: dict[str, np.ndarray]) -> Generator[None, None, str]:
         ctx, p = self.ctx, self.params
         todo = [role for role in ("bottle", "cap") if role not in held]
         plans: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Upright]] = {}
@@ -358,14 +355,10 @@ class CapCloseSkill(Skill):
                 ctx.controller.set_gripper(roles[r], panda.GRIPPER_WIDTH_MAX)
                 problems.append(f"{roles[r]}: fingers closed to {width * 1000:.1f} mm on the {r}: nothing grasped")
                 continue
-            shape = plans[r][4]
-            X_WK = shape.frame()
+            X_GK = inverse(tcp[r]) @ plans[r][4].frame()
             if r == "cap":  # the closing fingers centre the cap between them
-                X_GK = inverse(tcp[r]) @ X_WK
                 X_GK[1, 3] = 0.0
-            else:
-                X_GK = inverse(tcp[r]) @ X_WK
-            held[r] = Held(plans[r][0], X_GK)
+            held[r] = X_GK
         if problems:
             return "; ".join(problems)
         return ""
@@ -389,7 +382,7 @@ class CapCloseSkill(Skill):
         return q if low >= table + LINK_TABLE_CLEARANCE_M else None
 
     # -- phase 2: bottle to the meeting point, cap above it --------------------------------------------
-    def _meet(self, roles: dict[str, str], held: dict[str, Held]) -> Generator[None, None, str]:
+    def _meet(self, roles: dict[str, str], held: dict[str, np.ndarray]) -> Generator[None, None, str]:
         ctx, p = self.ctx, self.params
         b_arm, c_arm = roles["bottle"], roles["cap"]
         X_WG = ctx.tcp_pose(b_arm)
@@ -443,9 +436,9 @@ class CapCloseSkill(Skill):
         return q
 
     # -- phase 3: insertion -----------------------------------------------------------------------------
-    def _insert(self, arm: str, neck: Upright, held: Held) -> Generator[None, None, Result]:
+    def _insert(self, arm: str, neck: Upright, X_GK_at_grasp: np.ndarray) -> Generator[None, None, Result]:
         ctx, p = self.ctx, self.params
-        X_GK = self.measure_in_hand("cap", arm, held)
+        X_GK = self.measure_in_hand("cap", arm, X_GK_at_grasp)
         above = self._cap_goal(arm, neck, X_GK, p.approach_m, precise=True)
         if above is None:
             return Result.fail(f"no IK solution for {arm} with the cap {p.approach_m} m above the neck")
@@ -454,7 +447,7 @@ class CapCloseSkill(Skill):
             return Result.fail(f"{arm} was held back on its way above the neck")
         yield from ctx.wait(p.settle_s)
         # correct the tracking error the encoders show (the controller's steady-state offset)
-        X_GK = self.measure_in_hand("cap", arm, held)
+        X_GK = self.measure_in_hand("cap", arm, X_GK_at_grasp)
         above = self._cap_goal(arm, neck, X_GK, p.approach_m, q_above, precise=True)
         X_above = above[0] if above else X_above
         offset = X_above[:3, 3] - ctx.tcp_pose(arm)[:3, 3]
@@ -526,6 +519,7 @@ class CapCloseSkill(Skill):
     def _release_and_press(self, arm: str, axis: np.ndarray) -> Generator[None, None, None]:
         ctx, p = self.ctx, self.params
         ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+        ctx.blackboard[HELD_KEY].pop("cap", None)  # released: a retry picks it up again
         yield from ctx.wait(2.0, until=lambda: ctx.state(arm).gripper_width > panda.GRIPPER_WIDTH_MAX - 0.002)
         X = ctx.tcp_pose(arm)
         up = X.copy()
@@ -610,7 +604,7 @@ class OracleCapClose(CapCloseSkill):
         truth, _ = self._truth()
         return upright_from_truth(truth.object_poses()[part], self._vertices(part))
 
-    def measure_in_hand(self, role: str, arm: str, held: Held) -> np.ndarray:
+    def measure_in_hand(self, role: str, arm: str, X_GK_at_grasp: np.ndarray) -> np.ndarray:
         bottle, cap = self.pieces()
         part = bottle if role == "bottle" else cap
         return inverse(self.ctx.tcp_pose(arm)) @ self.measure(part, role).frame()
