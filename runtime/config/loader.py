@@ -31,6 +31,7 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> RobotConfig:
         raise ConfigError([ConfigIssue(file, exc.line, "", str(exc))]) from exc
     if not isinstance(data, dict):
         raise ConfigError([ConfigIssue(file, 1, "", "the top level must be a mapping of sections")])
+    _resolve_paths(data, path.parent)
     overridden = _apply_overrides(data, overrides, file)
     return validate_config(data, file, lines, overridden)
 
@@ -56,6 +57,23 @@ def validate_config(
     if problems:
         raise ConfigError([issue(loc, msg) for loc, msg in problems])
     return cfg
+
+
+# Fields holding file paths: a relative path in a config file is relative to that file's folder (so a
+# config and its meshes move together); a relative path given with --set is relative to the working folder.
+PATH_FIELDS: tuple[tuple[str, ...], ...] = (("scene", "object", "file"), ("scene", "object", "piece_files"))
+
+
+def _resolve_paths(data: dict[str, Any], base: Path) -> None:
+    for loc in PATH_FIELDS:
+        node: Any = data
+        for key in loc[:-1]:
+            node = node.get(key) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or loc[-1] not in node:
+            continue
+        value = node[loc[-1]]
+        resolve = lambda v: str(base / v) if isinstance(v, str) and not Path(v).is_absolute() else v  # noqa: E731
+        node[loc[-1]] = [resolve(v) for v in value] if isinstance(value, list) else resolve(value)
 
 
 def _apply_overrides(data: dict[str, Any], overrides: Iterable[str], file: str) -> set[Loc]:

@@ -133,3 +133,15 @@ def test_controller_period_must_be_whole_plant_steps(robot_yaml):
     line, path, msg = issue_of(robot_yaml, ["controller.rate_hz=300"])
     assert path == "backend.sim.time_step" and "whole multiple" in msg
     load_config(robot_yaml, ["controller.rate_hz=250"])
+
+
+def test_mesh_paths_are_relative_to_the_config_file(robot_yaml, tmp_path):
+    (tmp_path / "meshes").mkdir()
+    text = robot_yaml.read_text()
+    start = text.index("  object:")
+    end = text.index("\n", start)
+    p = write(tmp_path, text[:start] + "  object: {piece_files: [meshes/a.obj, meshes/b.obj]}" + text[end:])
+    cfg = load_config(p)
+    assert [Path(f) for f in cfg.scene.object.piece_files] == [tmp_path / "meshes/a.obj", tmp_path / "meshes/b.obj"]
+    cfg = load_config(p, ["scene.object={file: whole.obj}"])
+    assert Path(cfg.scene.object.file) == Path("whole.obj")
