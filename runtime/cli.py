@@ -42,7 +42,8 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     cfg = _load(args)
-    from runtime.episode import StopFlag, run_episode
+    from runtime.episode import run_episode
+    from runtime.stop import StopFlag
 
     out = args.out or Path(cfg.recording.out_dir)
     stop = StopFlag()

@@ -2,7 +2,6 @@
 and always leave a recording and a verdict, whatever happens (failure, exception, Ctrl-C)."""
 from __future__ import annotations
 
-import signal
 import time
 import traceback
 import uuid
@@ -17,36 +16,18 @@ import yaml
 from hw.registry import make_backend
 from runtime.config.schema import RobotConfig, StateConfig
 from runtime.controller import Controller
+from runtime.kinematics import Kinematics
 from runtime.recorder import Recorder
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
-from runtime.task import TaskMachine, Transition
+from runtime.stop import Interrupted, StopFlag
+from runtime.task import TaskMachine
+from runtime.task_log import TaskLog
 from runtime.verdict import Verdict
 from skills.context import SkillContext
 from skills.registry import resolve
 
 HALT_S = 0.3  # after a stop, keep ticking this long so the arms come to rest under the controller
-
-
-class Interrupted(Exception):
-    """A stop was requested (SIGINT/SIGTERM). Signals only set a flag that the loop checks between
-    ticks, so a stop never lands in the middle of a plant step or a recording write."""
-
-
-class StopFlag:
-    def __init__(self) -> None:
-        self.requested = False
-        self.signal_name = ""
-
-    def install(self) -> None:
-        """First SIGINT/SIGTERM: stop after the current tick. A second one: the usual hard interrupt."""
-        def handler(signum, frame):
-            if self.requested:
-                raise KeyboardInterrupt
-            self.requested, self.signal_name = True, signal.Signals(signum).name
-
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, handler)
 
 
 @dataclass
@@ -96,8 +77,6 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         asset = load_scene_asset(cfg)
         backend = make_backend(cfg, list(asset.pieces) if asset else None)
         backend.start()
-        from runtime.kinematics import Kinematics
-
         kinematics = Kinematics(cfg.arms, cfg.limits.q_min(), cfg.limits.q_max())
         controller = Controller(backend, cfg)
         scene = SceneLogger(recorder, kinematics, cfg, asset)
@@ -109,19 +88,8 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             ctx.attempt = attempt
             return resolve(st.skill, st.impl)(st.params, ctx)
 
-        def on_enter(name: str, attempt: int) -> None:
-            label = name if attempt == 0 else f"{name} (retry {attempt})"
-            recorder.log("/task/state", rr.TextLog(f"enter {label}", level=rr.TextLogLevel.INFO))
-            recorder.scalars("/task/state_index", machine.state_index if machine else 0)
-            phase_span(recorder, name, entering=True)
-
-        def on_transition(tr: Transition) -> None:
-            phase_span(recorder, tr.state, entering=False)
-            level = "INFO" if tr.outcome.value == "succeeded" else "WARN"
-            recorder.event(f"{tr.state} -> {tr.target}: {tr.outcome.value}" + (f" ({tr.reason})" if tr.reason else ""),
-                           level, path="/task/transitions")
-
-        machine = TaskMachine(cfg.task, make_skill, backend.time, on_transition, on_enter)
+        task_log = TaskLog(recorder, list(cfg.task.states))
+        machine = TaskMachine(cfg.task, make_skill, backend.time, task_log.transition, task_log.enter)
         loop(cfg, backend, controller, machine, recorder, scene, services, stop, timing)
         end = machine.end
         if end is None:
@@ -151,13 +119,8 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                 halt(controller, backend, recorder, scene)
             except Exception:  # noqa: BLE001 - a halt that fails must not hide the verdict
                 recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
-        verdict = Verdict(status=status, failed_state=failed_state, reason=reason,
-                          sim_time=backend.time() if backend else 0.0, wall_time=time.perf_counter() - wall0,
-                          steps=controller.ticks if controller else 0,
-                          transitions=[{"time": t.time, "state": t.state, "attempt": t.attempt,
-                                        "outcome": t.outcome.value, "reason": t.reason, "target": t.target}
-                                       for t in (machine.history if machine else [])],
-                          run_dir=str(run_dir), seed=cfg.seed)
+        verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,
+                                  time.perf_counter() - wall0)
         if backend is not None and ctx is not None:  # the assembly verdict: runtime/assembly_metrics.py
             from runtime.assembly_metrics import fill_verdict
 
@@ -174,6 +137,17 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             backend.close()
         services.__exit__(None, None, None)
     return EpisodeResult(verdict, run_dir, rrd, timing)
+
+
+def episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir: Path, cfg: RobotConfig,
+                    wall_time: float) -> Verdict:
+    """The task's verdict from whatever got built (any of backend/controller/machine may be None)."""
+    return Verdict(status=status, failed_state=failed_state, reason=reason,
+                   sim_time=backend.time() if backend else 0.0, wall_time=wall_time,
+                   steps=controller.ticks if controller else 0,
+                   transitions=[{"time": t.time, "state": t.state, "attempt": t.attempt, "outcome": t.outcome.value,
+                                 "reason": t.reason, "target": t.target} for t in (machine.history if machine else [])],
+                   run_dir=str(run_dir), seed=cfg.seed)
 
 
 def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
@@ -221,12 +195,6 @@ def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger
             scene.tick(controller)
         backend.wait_tick()
         controller.read()
-
-
-def phase_span(recorder: Recorder, state: str, entering: bool) -> None:
-    """Each state a span on the timeline: `/task/phase/<state>` steps 0 -> 1 on entry and 1 -> 0 on exit."""
-    for value in ((0.0, 1.0) if entering else (1.0, 0.0)):
-        recorder.log(f"/task/phase/{state}", rr.Scalars(value))
 
 
 def write_resolved_config(cfg: RobotConfig, run_dir: Path) -> Path:
