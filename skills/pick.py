@@ -165,8 +165,9 @@ class PickParams(SkillParams):
     settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
     settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
     hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
-    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # free space; slow only on the approach
     approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
+    replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
 
 
 class PickSkill(Skill):
@@ -232,6 +233,7 @@ class PickSkill(Skill):
             return Result.ok("both pieces already held")
         try:
             before = yield from self._settled_observation()
+            self._forget_stale_plan(before, active)
             plan = self._plan(before)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
@@ -254,16 +256,20 @@ class PickSkill(Skill):
             return Result.fail("pre-grasp joint goal outside the joint range")
         if not (yield from move_or_block(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
             ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
+        failures: dict[str, str | None] = {arm: None for arm in active}
         try:
             reached = observe_parts(ctx)
-        except PlanningError as exc:
-            return Result.fail(f"at the grasp poses: {exc}")
-        failures: dict[str, str | None] = {}
-        for arm in active:
+        except PlanningError as exc:  # the hands hide a piece: the disturbance cannot be judged by camera
+            ctx.log(f"pick: disturbance not checked at the grasp poses ({exc})", "WARN")
+            reached = None
+        for arm in active if reached is not None else ():
             part = plan.grasps[arm].part
             moved = _displacement(before, reached, part)
             failures[arm] = (f"{arm}: the approach pushed {part!r} by {moved * 100:.1f} cm"
                              if moved > p.max_disturbance_m else None)
+        ctx.log("pick: TCP off the grasp pose by " + ", ".join(
+            f"{arm} {np.linalg.norm(ctx.tcp_pose(arm)[:3, 3] - chosen[arm][0].X_WG[:3, 3]) * 1000:.1f} mm"
+            for arm in active) + " before closing")
         yield from close_gripper(ctx, active, p.grasp_force_n)
         for arm in active:
             failures[arm] = failures[arm] or self._gap_problem(arm, "closing")
@@ -289,12 +295,26 @@ class PickSkill(Skill):
         for arm, why in bad.items():
             ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
             ctx.log(f"pick failed: {why}", "WARN")
-        if bad:
-            if any("pushed" in why for why in bad.values()):  # the plan saw the pieces where they no longer are
-                ctx.blackboard.pop(PLAN_KEY, None)
-                ctx.blackboard.pop(TRIED_KEY, None)
+        if bad:  # the empty hands go back to the start pose, out of the camera's view of the pieces
+            yield from ctx.move_joints({arm: self._start_pose(arm) for arm in bad}, p.speed)
             return Result.fail("; ".join(bad.values()))
         return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
+
+    def _start_pose(self, arm: str) -> np.ndarray:
+        return np.asarray(next(a.q0 for a in self.ctx.cfg.arms if a.name == arm), dtype=float)
+
+    def _forget_stale_plan(self, now: Observation, active: list[str]) -> None:
+        """Drop the plan (and the tried candidates) if a piece moved since it was made (a failed grasp
+        nudged it), while no arm holds a piece yet (align registers a held piece from the plan's view)."""
+        bb = self.ctx.blackboard
+        if PLAN_KEY not in bb or len(active) < len(self.ctx.arms):
+            return
+        seen = bb[OBSERVATION_KEY]
+        moved = max(_displacement(seen, now, bb[PARTS_KEY][arm]) for arm in active)
+        if moved > self.params.replan_moved_m:
+            self.ctx.log(f"pick: a piece moved {moved * 1000:.0f} mm since the plan; planning again")
+            for key in (PLAN_KEY, TRIED_KEY, OBSERVATION_KEY):
+                bb.pop(key, None)
 
     def _settled_observation(self) -> Generator[None, None, Observation]:
         """An observation once the pieces have come to rest (they settle after being dropped on the table,

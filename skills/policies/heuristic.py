@@ -2,11 +2,17 @@
 
 Grasp: a random visible point of the part, an approach axis tilted min(30, |N(0, 25)|) (+-3) deg from the
 inward normal in a random direction, never approaching from below; a random gripper x-axis orthogonal
-to it, and the candidates made by turning that x-axis in 60 deg steps. Alignment: the assembled object
+to it, turned in 60 deg steps. At real scale the pieces are thin shells and a grasp must straddle
+material (a rim, an edge, a handle) with the fingers: each sampled point's six x-axis turns are checked
+against the camera's cloud (`finger_fit`: material between the pads narrower than the opening, nothing
+where the open fingers or the palm come down) and the best-fitting turn is kept; each candidate (a retry)
+is a NEW point. When no sampled point fits, the paper's six turns at one point are the candidates. Alignment: the assembled object
 (the imaginary shape, else the observed parts) lifted above the parts and turned about horizontal axes
 until its separation direction lies along the world y axis, the line between the two robots.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -14,6 +20,44 @@ from pydantic import BaseModel, ConfigDict, Field
 from perception.observation import Observation, PartCloud
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
+from skills.pick import pregrasp_width
+
+# The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
+PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012
+FINGER_THICK, FINGER_LEN = 0.02, 0.05
+PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
+MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
+MIN_PAD_POINTS = 3
+FLOOR_CLEARANCE_M = 0.004  # fingertips at least this far above the part's lowest observed point
+MIN_CANDIDATE_SPACING_M = 0.01
+
+
+def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_z: float) -> float | None:
+    """How well a grasp at TCP pose X_WG straddles observed material (higher: narrower and better centred,
+    a wall pinched across rather than a curved rim along its chord), or None if
+    it cannot: fewer than 3 of the part's points between the pads or a span wider than `MAX_SPAN_M`; an
+    obstacle point in the column the open fingers sweep on the way in, or under the palm; fingertips
+    below the part's lowest point (the table)."""
+    R, t = X_WG[:3, :3], X_WG[:3, 3]
+    own = (part - t) @ R
+    pads = (np.abs(own[:, 0]) <= PAD_HALF_X) & (np.abs(own[:, 2]) <= PAD_HALF_Z) & \
+        (np.abs(own[:, 1]) < MAX_SPAN_M / 2 + 0.006)
+    if pads.sum() < MIN_PAD_POINTS:
+        return None
+    lo, hi = own[pads, 1].min(), own[pads, 1].max()
+    if hi - lo > MAX_SPAN_M:
+        return None
+    open_half = pregrasp_width(own[pads]) / 2
+    p = (obstacles - t) @ R
+    x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
+    column = (x <= PAD_HALF_X + 0.003) & (z <= PAD_HALF_Z) & (y >= open_half - 0.003) & (y <= open_half + FINGER_THICK)
+    palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X) & (y <= PALM_HALF_Y)
+    if np.any(column | palm):
+        return None
+    tips = np.array([[sx * PAD_HALF_X, sy * (open_half + FINGER_THICK), PAD_HALF_Z] for sx in (-1, 1) for sy in (-1, 1)])
+    if (tips @ R.T + t)[:, 2].min() < floor_z + FLOOR_CLEARANCE_M:
+        return None
+    return -(hi - lo + abs(hi + lo) / 2) / MAX_SPAN_M  # a narrow pinch, centred between the pads
 
 
 class HeuristicParams(BaseModel):
@@ -27,9 +71,12 @@ class HeuristicParams(BaseModel):
     grasp_depth_m: float = Field(0.01, ge=0, le=0.05, description="TCP this far past the contact point")
     min_clearance_m: float = Field(0.01, ge=0, description="grasp points at least this high above the part's "
                                    "lowest observed point (the fingers must not hit the table)")
-    n_candidates: int = Field(6, ge=1, le=36)
+    n_candidates: int = Field(12, ge=1, le=36, description="grasp candidates per arm: fitting points (one per "
+                              "retry, unreachable ones skipped), else the turns at one point")
     candidate_step_deg: float = Field(60.0, gt=0, le=180)
     tries: int = Field(100, ge=1, le=10000, description="samples per grasp and per alignment rotation")
+    fit_fingers: bool = Field(True, description="keep only grasps whose fingers straddle observed material")
+    fit_tries: int = Field(400, ge=1, le=10000, description="points sampled while collecting fitting grasps")
     lift_m: float = Field(0.3, ge=0, le=1.0, description="alignment pose height above the parts' midpoint")
     max_tilt_deg: float = Field(45.0, ge=0, le=90, description="random turn about each horizontal axis")
     min_abs_y: float = Field(0.8, ge=0, le=1, description="required |y| of the turned separation direction")
@@ -92,27 +139,59 @@ class HeuristicPolicy(Policy):
         side = _random_perpendicular(inward, rng)
         return _unit(np.cos(np.radians(tilt)) * inward + np.sin(np.radians(tilt)) * side)
 
-    def grasp_candidates(self, part: str, cloud: PartCloud, rng: np.random.Generator) -> list[GraspPose]:
+    def _sample_approach(self, part: str, cloud: PartCloud, eligible: np.ndarray,
+                         rng: np.random.Generator) -> tuple[int, np.ndarray]:
+        """A random eligible point and a paper-distributed approach axis that does not point up."""
         p = self.params
-        eligible = np.flatnonzero(self.graspable(cloud))
-        if len(eligible) == 0:
-            raise PlanningError(f"part {part!r}: no observed point can be grasped without approaching from below")
         for _ in range(p.tries):
             index = int(rng.choice(eligible))
             approach = self._approach(-_unit(cloud.normals[index]), rng)
             if approach[2] <= p.max_approach_up:
-                break
-        else:
-            raise PlanningError(f"part {part!r}: {p.tries} sampled approach axes all pointed up from below")
-        contact = np.asarray(cloud.points[index], dtype=np.float64)
-        x_axis = _random_perpendicular(approach, rng)
+                return index, approach
+        raise PlanningError(f"part {part!r}: {p.tries} sampled approach axes all pointed up from below")
+
+    def _turns(self, part: str, contact: np.ndarray, approach: np.ndarray, x_axis: np.ndarray,
+               count: int) -> list[GraspPose]:
+        """`count` turns of the x-axis about the approach, `candidate_step_deg` apart."""
+        p = self.params
         position = contact + p.grasp_depth_m * approach
-        candidates = []
-        for k in range(p.n_candidates):
+        out = []
+        for k in range(count):
             x_k = _rotation(approach, np.radians(k * p.candidate_step_deg)) @ x_axis
             rotation = np.column_stack([x_k, np.cross(approach, x_k), approach])
-            candidates.append(GraspPose(part=part, X_WG=_pose(rotation, position), contact_point=contact))
-        return candidates
+            out.append(GraspPose(part=part, X_WG=_pose(rotation, position), contact_point=contact))
+        return out
+
+    def grasp_candidates(self, part: str, cloud: PartCloud, rng: np.random.Generator,
+                         obstacles: np.ndarray | None = None) -> list[GraspPose]:
+        """`n_candidates` grasps of `part`, one per sampled point, each at the x-axis turn (60 deg steps)
+        whose fingers best straddle the observed material; `obstacles`: every observed point the hand must
+        not land on (both parts), default the part's own cloud."""
+        p = self.params
+        eligible = np.flatnonzero(self.graspable(cloud))
+        if len(eligible) == 0:
+            raise PlanningError(f"part {part!r}: no observed point can be grasped without approaching from below")
+        index, approach = self._sample_approach(part, cloud, eligible, rng)
+        first = self._turns(part, np.asarray(cloud.points[index], dtype=np.float64), approach,
+                            _random_perpendicular(approach, rng),
+                            min(p.n_candidates, round(360.0 / p.candidate_step_deg)))
+        if not p.fit_fingers:
+            return first
+        obstacles = cloud.points if obstacles is None else obstacles
+        floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
+        step = max(1, round(360.0 / p.candidate_step_deg))
+        fitting: list[GraspPose] = []
+        for _ in range(p.fit_tries):
+            if len(fitting) == p.n_candidates:
+                break
+            index, approach = self._sample_approach(part, cloud, eligible, rng)
+            contact = np.asarray(cloud.points[index], dtype=np.float64)
+            x_axis = _random_perpendicular(approach, rng)
+            turns = [replace(g, score=s) for g in self._turns(part, contact, approach, x_axis, step)
+                     if (s := finger_fit(g.X_WG, cloud.points, obstacles, floor)) is not None]
+            if turns and all(np.linalg.norm(contact - g.contact_point) > MIN_CANDIDATE_SPACING_M for g in fitting):
+                fitting.append(max(turns, key=lambda g: g.score))
+        return fitting or first
 
     # -- alignment -----------------------------------------------------------------------------------
     def alignment(self, obs: Observation, names: tuple[str, str], rng: np.random.Generator
@@ -154,7 +233,9 @@ class HeuristicPolicy(Policy):
         if len(obs.parts) < 2:
             raise PlanningError(f"need two observed parts, got {sorted(obs.parts)}")
         names = (list(obs.parts)[0], list(obs.parts)[1])
-        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng) for arm, name in zip(arms, names)}
+        everything = np.concatenate([obs.parts[n].points for n in names])
+        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng, everything)
+                      for arm, name in zip(arms, names)}
         direction, alignment = self.alignment(obs, names, rng)
         return AssemblyPlan(
             grasps={arm: options[0] for arm, options in candidates.items()},

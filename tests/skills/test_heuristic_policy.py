@@ -5,7 +5,7 @@ import pytest
 from pydantic import ValidationError
 
 from perception.observation import Observation, PartCloud
-from skills.policies.heuristic import HeuristicParams, HeuristicPolicy
+from skills.policies.heuristic import HeuristicParams, HeuristicPolicy, finger_fit
 from skills.policy import PlanningError
 
 ARMS = ("left", "right")
@@ -32,8 +32,11 @@ def observation(imaginary: bool, separation=(0.0, 0.0, 1.0)) -> Observation:
                        imaginary=shape)
 
 
+PAPER_SAMPLER = HeuristicParams(fit_fingers=False, n_candidates=6)  # the paper's candidates, unfiltered
+
+
 def test_grasps_follow_the_heuristic():
-    policy = HeuristicPolicy()
+    policy = HeuristicPolicy(PAPER_SAMPLER)
     obs = observation(imaginary=True)
     for seed in range(30):
         plan = policy.plan(obs, ARMS, np.random.default_rng(seed))
@@ -62,7 +65,7 @@ def test_grasps_follow_the_heuristic():
 
 
 def test_tilts_are_spread_like_min_30_abs_normal_25():
-    policy = HeuristicPolicy()
+    policy = HeuristicPolicy(PAPER_SAMPLER)
     obs = observation(imaginary=False)
     tilts = []
     for seed in range(300):
@@ -125,5 +128,46 @@ def test_params_are_validated():
         HeuristicParams(approach_max_deg=120)
     with pytest.raises(ValidationError, match="lift"):
         HeuristicParams.model_validate({"lift": 0.3})
-    assert HeuristicPolicy(HeuristicParams(n_candidates=3)).plan(
+    assert HeuristicPolicy(HeuristicParams(n_candidates=3, fit_fingers=False)).plan(
         observation(True), ARMS, np.random.default_rng(0)).candidates["left"].__len__() == 3
+
+
+def open_cup(centre, radius=0.05, height=0.10, wall=0.004, n=3000, seed=0) -> PartCloud:
+    """What a camera above sees of an upright thin-walled cup: the outer wall, the rim and the inner wall."""
+    rng = np.random.default_rng(seed)
+    a, h = rng.uniform(0, 2 * np.pi, n), rng.uniform(0, height, n)
+    kind = rng.integers(0, 3, n)  # 0 outer, 1 inner, 2 rim
+    r = np.where(kind == 0, radius, np.where(kind == 1, radius - wall, radius - wall * rng.random(n)))
+    z = np.where(kind == 2, height, h)
+    radial = np.column_stack([np.cos(a), np.sin(a), np.zeros(n)])
+    normals = np.where((kind == 2)[:, None], [0.0, 0.0, 1.0], np.where((kind == 0)[:, None], radial, -radial))
+    return PartCloud(points=np.column_stack([r * np.cos(a), r * np.sin(a), z]) + centre, normals=normals)
+
+
+def test_fitting_grasps_pinch_a_thin_wall_at_its_rim_each_at_a_new_point():
+    cups = {"piece_0": open_cup([0.5, -0.15, 0.0], seed=1), "piece_1": open_cup([0.5, 0.15, 0.0], seed=2)}
+    obs = Observation(parts=cups, scene=np.zeros((0, 3)), time=0.0)
+    plan = HeuristicPolicy().plan(obs, ARMS, np.random.default_rng(0))
+    for arm, part in zip(ARMS, cups):
+        options = plan.candidates[arm]
+        assert len(options) == 12
+        contacts = np.array([g.contact_point for g in options])
+        assert np.min(np.linalg.norm(contacts[:, None] - contacts[None], axis=2) + np.eye(12)) > 0.01, "new points"
+        for g in options:
+            assert g.contact_point[2] > 0.085, "a face-on grasp of the wall cannot close on it"
+            G = (cups[part].points - g.X_WG[:3, 3]) @ g.X_WG[:3, :3]
+            between = G[(np.abs(G[:, 0]) <= 0.01) & (np.abs(G[:, 2]) <= 0.012) & (np.abs(G[:, 1]) < 0.04)]
+            assert len(between) >= 3 and np.ptp(between[:, 1]) < 0.03, "the fingers straddle the wall"
+
+
+def test_finger_fit_rejects_a_wide_face_and_fingertips_below_the_floor():
+    cup = open_cup([0.0, 0.0, 0.0])
+    face_on = np.eye(4)
+    face_on[:3, :3] = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # approach -x
+    face_on[:3, 3] = [0.05 - 0.01, 0.0, 0.05]
+    assert finger_fit(face_on, cup.points, cup.points, 0.0) is None
+    rim = np.eye(4)
+    rim[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # top-down, fingers radial
+    rim[:3, 3] = [0.048, 0.0, 0.09]
+    assert finger_fit(rim, cup.points, cup.points, 0.0) is not None
+    assert finger_fit(rim, cup.points, cup.points, 0.085) is None
