@@ -35,10 +35,14 @@ def gripper_orientation_6d(R: torch.Tensor) -> torch.Tensor:
     return torch.cat([R[..., :, 2], R[..., :, 0]], dim=-1)
 
 
-def geodesic_angle(R1: torch.Tensor, R2: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
-    """The angle (rad) of R1^T R2, per pair; clamped away from +-1 so its gradient stays finite."""
-    cos = ((R1.transpose(-1, -2) @ R2).diagonal(dim1=-2, dim2=-1).sum(-1) - 1.0) / 2.0
-    return torch.acos(cos.clamp(-1.0 + eps, 1.0 - eps))
+def geodesic_angle(R1: torch.Tensor, R2: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
+    """The angle (rad) of R1^T R2, per pair, as atan2(sin, cos): unlike acos of the trace its gradient
+    stays bounded near 0 and 180 degrees (2 sin = |vee(R - R^T)|, 2 cos = trace - 1)."""
+    D = R1.transpose(-1, -2) @ R2
+    two_cos = D.diagonal(dim1=-2, dim2=-1).sum(-1) - 1.0
+    vee = torch.stack([D[..., 2, 1] - D[..., 1, 2], D[..., 0, 2] - D[..., 2, 0], D[..., 1, 0] - D[..., 0, 1]], -1)
+    two_sin = (vee.pow(2).sum(-1) + eps).sqrt()
+    return torch.atan2(two_sin, two_cos)
 
 
 def geodesic_loss(R1: torch.Tensor, R2: torch.Tensor) -> torch.Tensor:

@@ -30,6 +30,7 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     device: str = "cpu"  # batches are built on the CPU and moved here
+    grad_clip: float = 10.0  # max gradient norm
 
 
 def to_device(batch, device: torch.device):
@@ -87,6 +88,7 @@ class Trainer:
             losses = self.model.loss(batch)
             opt.zero_grad()
             losses["total"].backward()
+            torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.config.grad_clip)
             opt.step()
             sched.step()
             row = {"step": step + 1, **{k: float(v.detach()) for k, v in losses.items()}}

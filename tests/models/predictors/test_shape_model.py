@@ -30,7 +30,7 @@ def _overfit(loss_key: str, steps: int = 200) -> tuple[float, float]:
 
 
 def test_shape_model_overfits_a_tiny_batch():
-    first, last = _overfit("total")
+    first, last = _overfit("total", steps=300)
     assert last < first / 10, (first, last)
 
 
