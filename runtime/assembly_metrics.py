@@ -49,6 +49,11 @@ def relative_error(X_a: np.ndarray, X_b: np.ndarray) -> tuple[float, float]:
     return dp, dq
 
 
+def axis_tilt_deg(X_a: np.ndarray, X_b: np.ndarray) -> float:
+    """Angle between the two frames' z axes (degrees): the rotation error of an axisymmetric fit."""
+    return float(np.degrees(np.arccos(np.clip(X_a[:3, 2] @ X_b[:3, 2], -1.0, 1.0))))
+
+
 def object_size(asset) -> float:
     """The assembled object's largest bounding-box side (m)."""
     vertices = np.vstack([np.asarray(p.mesh().vertices) for p in asset.pieces])
@@ -84,6 +89,8 @@ def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> Assemb
     names = list(parts.values())
     poses = truth.object_poses()
     dp, dq = relative_error(poses[names[0]], poses[names[1]])
+    if getattr(asset, "kind", "") == "bottle_cap":
+        dq = axis_tilt_deg(poses[names[0]], poses[names[1]])
     bad, robots_touch = contact_problems(truth.contacts(), parts)
     gripper_piece = [b for b in bad if ":" in b]
     size = object_size(asset)

@@ -95,3 +95,19 @@ def test_bad_contacts():
     truth = _KnownTruth({"piece_0": _pose(), "piece_1": _pose()}, contacts)
     m = assembly_metrics(truth, _asset(), PARTS)
     assert not m.success_paper and not m.success_strict
+
+
+
+def test_a_cap_turned_about_the_neck_axis_is_still_seated():
+    """Bottle and cap are axisymmetric: a turn about z is no error; a tilt is."""
+    asset = _Asset(_asset().pieces)
+    asset.kind = "bottle_cap"
+    parts = {"left": "piece_0", "right": "piece_1"}
+    turned = assembly_metrics(_KnownTruth({"piece_0": _pose(), "piece_1": _pose((0, 0, 170))}, []), asset, parts)
+    assert turned.delta_q_deg < 1e-6 and turned.success_strict
+    tilt = _pose()
+    tilt[:3, :3] = Rotation.from_rotvec(np.radians([12, 0, 0])).as_matrix() @ _pose((0, 0, 170))[:3, :3]
+    tilted = assembly_metrics(_KnownTruth({"piece_0": _pose(), "piece_1": tilt}, []), asset, parts)
+    assert abs(tilted.delta_q_deg - 12) < 1e-6 and not tilted.success_strict
+    fractured = assembly_metrics(_KnownTruth({"piece_0": _pose(), "piece_1": _pose((0, 0, 170))}, []), _asset(), parts)
+    assert abs(fractured.delta_q_deg - 170) < 1e-6
