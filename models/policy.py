@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydantic import BaseModel, ConfigDict, Field
 
 from models.checkpoint import load_state, load_weights, read_manifest
 from models.config_io import from_dict
@@ -53,8 +54,18 @@ def _flags(n1: int, n2: int) -> torch.Tensor:
     return f
 
 
+class LearnedPolicyParams(BaseModel):
+    """`services.affordance.params` (or a skill's) for `policy: learned`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    checkpoints: Path  # the folder holding shape_model.pt/.json and affordance.pt/.json
+    threads: int | None = Field(1, ge=1, le=64)  # torch CPU threads (1 stays fast when the cores are shared)
+    device: str = "cpu"
+
+
 class LearnedPolicy(Policy):
     name = "learned"
+    Params = LearnedPolicyParams
 
     def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None,
                  device: str = "cpu"):
@@ -67,6 +78,10 @@ class LearnedPolicy(Policy):
     def from_checkpoints(cls, directory: Path | str, threads: int | None = None, device: str = "cpu") -> "LearnedPolicy":
         directory = Path(directory)
         return cls(load_shape_model(directory), load_affordance(directory), threads, device)
+
+    @classmethod
+    def from_params(cls, params: LearnedPolicyParams) -> "LearnedPolicy":
+        return cls.from_checkpoints(params.checkpoints, params.threads, params.device)
 
     @torch.no_grad()
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:

@@ -20,7 +20,7 @@ from skills.plan import AssemblyPlan
 from skills.policy import PlanningError, Policy
 
 # Registered names; anything else is taken as a dotted path 'pkg.module:Class'.
-POLICIES = {"heuristic": "skills.policies.heuristic:HeuristicPolicy"}
+POLICIES = {"heuristic": "skills.policies.heuristic:HeuristicPolicy", "learned": "models.policy:LearnedPolicy"}
 
 
 NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (PlanningError)
@@ -47,9 +47,11 @@ def load_policy(name: str, params: dict[str, Any]) -> Policy:
     params_model = getattr(cls, "Params", None)
     if isinstance(params_model, type) and issubclass(params_model, BaseModel):
         try:
-            return cls(params_model.model_validate(params))
+            validated = params_model.model_validate(params)
         except ValidationError as error:
             raise PolicyLoadError(f"policy {name!r} params: {error}") from None
+        # A policy built from files (checkpoints) says how with `from_params`; others take the params.
+        return cls.from_params(validated) if hasattr(cls, "from_params") else cls(validated)
     if params:
         raise PolicyLoadError(f"policy {name!r} takes no params, got {sorted(params)}")
     return cls()

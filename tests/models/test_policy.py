@@ -103,3 +103,63 @@ def test_wrong_architecture_or_version_is_a_clear_error(checkpoints, tmp_path):
     (tmp_path / "shape_model.json").unlink()
     with pytest.raises(CheckpointError, match="no checkpoint manifest"):
         LearnedPolicy.from_checkpoints(tmp_path)
+
+
+def test_learned_policy_by_name_in_process_and_behind_the_inference_service(checkpoints, tmp_path):
+    """`policy: learned` with `params.checkpoints` loads the same plans in-process and from a real
+    `runtime serve affordance` process over Zenoh on loopback."""
+    import os
+    import socket
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+    import zenoh
+
+    from models.service import PolicyLoadError, ServicePolicy, load_policy
+    from runtime.services.config import ServicesConfig
+    from runtime.services.keys import Keys
+    from runtime.services.liveliness import ServiceMonitor
+    from runtime.services.rpc import Client
+    from runtime.services.zenoh_config import client_config
+
+    obs = _observation()
+    local = load_policy("learned", {"checkpoints": str(checkpoints), "threads": 1})
+    expected = local.plan(obs, ("left", "right"), np.random.default_rng(5))
+    with pytest.raises(PolicyLoadError, match="checkpoint"):
+        load_policy("learned", {"checkpoints": str(checkpoints), "checkpoint": 1})
+
+    def port() -> int:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            return s.getsockname()[1]
+
+    section = {"launch": "external", "prefix": f"learned{os.getpid()}",
+               "perception": {"endpoint": f"tcp/127.0.0.1:{port()}"},
+               "affordance": {"endpoint": f"tcp/127.0.0.1:{port()}", "policy": "learned",
+                              "params": {"checkpoints": str(checkpoints), "threads": 1}}}
+    config_path = tmp_path / "robot.yaml"
+    config_path.write_text(yaml.safe_dump({"services": section}))
+    config = ServicesConfig.model_validate(section)
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "runtime.services.serve", "affordance", str(config_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=root,
+                            env=dict(os.environ, PYTHONPATH=str(root)))
+    try:
+        line = proc.stdout.readline().decode()
+        assert "ready" in line, line + proc.stdout.read().decode()[-2000:]
+        with zenoh.open(client_config(config, ("affordance",))) as session:
+            keys = Keys(config.prefix)
+            monitor = ServiceMonitor(session, keys, ("affordance",))
+            assert monitor.wait_alive(10.0, ("affordance",)) == []
+            remote = ServicePolicy(Client(session), keys, timeout_s=30.0)
+            got = remote.plan(obs, ("left", "right"), np.random.default_rng(5))
+            monitor.close()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+        proc.stdout.close()
+    assert got.source == "learned"
+    assert {a: g.part for a, g in got.grasps.items()} == {a: g.part for a, g in expected.grasps.items()}
+    assert np.linalg.norm(got.disassembly_dir) == pytest.approx(1.0)
