@@ -177,12 +177,15 @@ class AssembleSkill(Skill):
             if now >= next_goal_at:
                 along = travelled(now - t0 + p.lead_s, longest, p.speed_mps, p.final_speed_mps, p.final_approach_m)
                 s = along / longest
-                for arm in ctx.arms:
-                    q = solve_ik_within_limits(ctx, arm, _interpolate(start[arm], final[arm], s), seeds[arm])
-                    if q is None:
-                        return Result.fail(f"no IK solution for {arm} along the assembly line at {s:.0%}")
+                goals = {arm: solve_ik_within_limits(ctx, arm, _interpolate(start[arm], final[arm], s), seeds[arm])
+                         for arm in ctx.arms}
+                stuck = [arm for arm, q in goals.items() if q is None]
+                if stuck:  # the pieces stay where they got to; the verdict judges how close that is
+                    reason = f"no IK solution for {', '.join(stuck)} along the assembly line past {s:.0%}"
+                    break
+                for arm, q in goals.items():
                     ctx.controller.move_to(arm, q, 1.0)
-                    seeds[arm] = q
+                seeds = goals
                 next_goal_at = now + p.replan_s
             if now - t0 >= duration and all(ctx.controller.arrived(arm, 5e-3) for arm in ctx.arms):
                 reason = "reached the assembled pose (no contact felt)"

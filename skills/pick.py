@@ -7,8 +7,11 @@ the gap again after the lift; the pieces undisturbed by the approach: a second o
 poses), then a lift.
 
 An arm whose grasp held keeps its piece across retries; a retry (`ctx.attempt` = k) takes, for each arm
-still empty, the next untried candidate: the planner's candidates turn the gripper's x-axis by 60 deg each
-(PAPER.md), candidates without an IK solution are skipped.
+still empty, the next untried candidate (the heuristic's are new points, each at its best x-axis turn of
+60 deg steps; PAPER.md), candidates without an IK solution are skipped. A failed hand goes back to its
+start pose (`q0`), so the next look at the table sees the pieces; if they moved since the plan (the failed
+grasp nudged one) and no piece is held yet, the retry plans again. Free-space motions run at `speed`, only
+the approach is slow.
 
 Implementations differ only in the planner: `heuristic` (the paper's data-collection heuristic, on the
 camera's clouds), `service` (the same request sent to the inference service), `oracle` (the simulator's
@@ -296,7 +299,7 @@ class PickSkill(Skill):
             ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
             ctx.log(f"pick failed: {why}", "WARN")
         if bad:  # the empty hands go back to the start pose, out of the camera's view of the pieces
-            yield from ctx.move_joints({arm: self._start_pose(arm) for arm in bad}, p.speed)
+            yield from move_or_block(ctx, {arm: self._start_pose(arm) for arm in bad}, p.speed)
             return Result.fail("; ".join(bad.values()))
         return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
 

@@ -8,7 +8,8 @@ the piece's model frame in the gripper frame. `heuristic`/`service` measure it w
 piece's imaginary-shape part onto its observed cloud, seeded by the registration on the table carried
 through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
-line between the robots) until both arms have IK solutions."""
+line between the robots), then also moved lower or further from the arms' bases, until both arms have
+IK solutions, there and at the assembled pose."""
 from __future__ import annotations
 
 from typing import Annotated, ClassVar
@@ -25,8 +26,10 @@ from skills.plan import AssemblyPlan
 from skills.policy import PlanningError
 
 ALIGN_KEY = "alignment"  # blackboard: AlignmentState
-TABLE_REGISTRATION_KEY = "table_registration"  # blackboard: part -> X_W_model on the table
+TABLE_REGISTRATION_KEY = "table_registration"
+REGISTRATION_STARTS = 64  # rotations tried when registering a piece on the table (many pieces look alike turned)  # blackboard: part -> X_W_model on the table
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08))  # the pose moved, if unreachable
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -79,14 +82,15 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces in the hands: {exc}")
         direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
-        for roll in ROLLS_DEG:
-            M = turned_about(plan.alignment, direction, np.radians(roll))
+        for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
+            M = translated(turned_about(plan.alignment, direction, np.radians(roll)), np.asarray(offset))
             targets = gripper_targets(piece_targets(M, direction, p.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
-            if all(q is not None for q in goals.values()):
+            if all(q is not None for q in goals.values()) and self._can_assemble(M, direction, in_hand, goals):
                 break
         else:
-            return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg)")
+            return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
+                               f"moved by {SHIFTS_M} m)")
         ctx.blackboard[ALIGN_KEY] = {"M": M, "direction": direction, "in_hand": in_hand, "gap": p.gap_m,
                                      "roll_deg": roll}
         self._log(M, direction, targets)
@@ -97,6 +101,12 @@ class AlignSkill(Skill):
         if dropped:
             return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
         return Result.ok(f"aligned (turned {roll} deg about the direction)")
+
+    def _can_assemble(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                      goals: dict[str, np.ndarray]) -> bool:
+        """Whether both arms also reach the assembled pose (the end of `assemble`'s line) from their goals."""
+        assembled = gripper_targets(piece_targets(M, direction, 0.0, self.ctx.arms), in_hand)
+        return all(solve_ik_within_limits(self.ctx, arm, X, goals[arm]) is not None for arm, X in assembled.items())
 
     def _log(self, M: np.ndarray, direction: np.ndarray, targets: dict[str, np.ndarray]) -> None:
         rec = self.ctx.recorder
@@ -122,15 +132,23 @@ class HeuristicAlign(AlignSkill):
         if first is None or not all(part in imaginary for part in parts.values()):
             raise PlanningError("no first observation / imaginary shape on the blackboard")
         on_table = bb.setdefault(TABLE_REGISTRATION_KEY, {})
-        now = observe_parts(ctx)
+        try:
+            now = observe_parts(ctx)
+        except PlanningError as exc:  # a hand hides its piece: trust the grasp held it rigidly (paper eq. 2)
+            ctx.log(f"align: in-hand pose from the hand motion alone ({exc})", "WARN")
+            now = None
         out = {}
         for arm, part in parts.items():
             model = np.asarray(imaginary[part], dtype=float)
             if part not in on_table:
                 seen = first.parts[part].points
-                on_table[part], _ = register(seen[:: max(1, len(seen) // 512)], model, seed=ctx.cfg.seed)
+                on_table[part], _ = register(seen[:: max(1, len(seen) // 512)], model, starts=REGISTRATION_STARTS,
+                                             seed=ctx.cfg.seed)
             tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
             guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
+            if now is None:
+                out[arm] = inverse(tcp_grasp) @ on_table[part]
+                continue
             X_WP, rms = register(now.parts[part].points, model, guess)
             if rms > p.max_icp_rms_m:
                 raise PlanningError(f"{part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm "
