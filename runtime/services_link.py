@@ -8,11 +8,12 @@ from pathlib import Path
 
 from hw.types import Frame
 from models.service import ServicePolicy, load_policy
-from perception.clouds import part_clouds
+from perception.clouds import PerceptionError, part_clouds
 from perception.observation import Observation
 from perception.service import PerceptionClient
 from runtime.config.schema import RobotConfig
 from runtime.services.launch import ServiceConnection, connect_services
+from runtime.services.rpc import ServiceError
 from skills.policy import Policy
 
 
@@ -48,7 +49,12 @@ class Services:
     def observe(self, frame: Frame) -> Observation:
         if self._conn is None:
             return part_clouds(frame, self.cfg.perception)
-        return PerceptionClient(self._conn.client, self._conn.keys, self._conn.timeout_s).observe(frame)
+        try:
+            return PerceptionClient(self._conn.client, self._conn.keys, self._conn.timeout_s).observe(frame)
+        except ServiceError as exc:
+            # The service refused this frame (e.g. a part out of view): the same outcome, and the same
+            # exception, as perception in-process. Timeouts and lost services stay what they are.
+            raise PerceptionError(f"perception service: {exc.message} ({exc.field})") from None
 
     def policy(self, name: str) -> Policy:
         if name not in self._policies:
