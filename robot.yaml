@@ -66,5 +66,5 @@ services:
 recording:
   enabled: true
   out_dir: runs
-  camera_hz: 1.0
+  camera_hz: 0.5
   scene_hz: 30.0

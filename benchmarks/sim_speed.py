@@ -5,9 +5,11 @@
    plant's steps: the bare plant stepping the same scene under the same controller's set points.
 
 Prints one JSON object: real_time_factor (sim time / loop wall time of the full run), bare_real_time_factor,
-overhead (1 - real_time_factor / bare_real_time_factor), tick_us_median / tick_us_p99 (the controller tick:
-skill step, trajectories, commands and state read, excluding the plant step and the recording), and the
-recording's share. Usage: python benchmarks/sim_speed.py [--config robot.yaml] [--set k=v ...]"""
+overhead (1 - real_time_factor / bare_real_time_factor), tick_us_median / tick_us_p99 (the controller tick
+excluding the plant step: the skill's step, trajectories, commands, state read, recording), and where the
+loop's time went: plant, skills (their perception, planning and IK), controller, recording.
+`runtime_overhead` counts only what the runtime adds around the plant and the skills (controller and
+recording). Usage: python benchmarks/sim_speed.py [--config robot.yaml] [--set k=v ...]"""
 from __future__ import annotations
 
 import argparse
@@ -90,15 +92,22 @@ def main() -> None:
     rtf = sim_s / timing.loop_wall_s
     bare_sim_s, bare_wall = replay(cfg, pieces_seen[0], captured[0].ticks)
     bare_rtf = bare_sim_s / bare_wall
+    tick_us = (np.asarray(timing.skill_s) + np.asarray(timing.control_s) + np.asarray(timing.record_s)) * 1e6
     control_us = np.asarray(timing.control_s) * 1e6
+    plant_s, skill_s = sum(timing.plant_s), sum(timing.skill_s)
+    runtime_s = sum(timing.control_s) + sum(timing.record_s)
+    share = lambda x: round(x / timing.loop_wall_s, 3)  # noqa: E731
     print(json.dumps({
         "real_time_factor": round(rtf, 3),
         "bare_real_time_factor": round(bare_rtf, 3),
         "overhead": round(1.0 - rtf / bare_rtf, 3),
-        "tick_us_median": round(float(np.median(control_us)), 1),
-        "tick_us_p99": round(float(np.percentile(control_us, 99)), 1),
-        "recording_share_of_loop": round(sum(timing.record_s) / timing.loop_wall_s, 3),
-        "plant_share_of_loop": round(sum(timing.plant_s) / timing.loop_wall_s, 3),
+        "runtime_overhead": round(runtime_s / (plant_s + runtime_s), 3),
+        "tick_us_median": round(float(np.median(tick_us)), 1),
+        "tick_us_p99": round(float(np.percentile(tick_us, 99)), 1),
+        "controller_us_median": round(float(np.median(control_us)), 1),
+        "controller_us_p99": round(float(np.percentile(control_us, 99)), 1),
+        "share_of_loop": {"plant": share(plant_s), "skills": share(skill_s),
+                          "controller": share(sum(timing.control_s)), "recording": share(sum(timing.record_s))},
         "episode_status": verdict.status,
         "sim_time_s": round(sim_s, 3),
         "loop_wall_s": round(timing.loop_wall_s, 3),

@@ -40,10 +40,12 @@ class EpisodeResult:
 
 @dataclass
 class LoopTiming:
-    """Where the loop's wall time went, per tick: control (skill step, trajectories, commands, state
-    read), recording (scene logging incl. camera renders), plant (the backend's step)."""
+    """Where the loop's wall time went, per tick: the skill's step (its perception, planning, IK),
+    control (trajectories, commands, state read, fault checks), recording (scene logging incl. camera
+    renders), plant (the backend's step)."""
 
     loop_wall_s: float = 0.0
+    skill_s: list[float] = field(default_factory=list)
     control_s: list[float] = field(default_factory=list)
     record_s: list[float] = field(default_factory=list)
     plant_s: list[float] = field(default_factory=list)
@@ -166,9 +168,11 @@ def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine
             if lost:
                 raise ServiceLost(f"lost the {' and '.join(lost)} service{'s' if len(lost) > 1 else ''} "
                                   f"(liveliness token gone) at t = {backend.time():.3f} s; arms halted")
+            ts = clock()
             machine.step()
             if machine.end is not None:
                 break
+            te = clock()
             controller.update()
             t1 = clock()
             scene.tick(controller)
@@ -177,7 +181,8 @@ def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine
             t3 = clock()
             controller.read()
             t4 = clock()
-            timing.control_s.append((t1 - t0) + (t4 - t3))
+            timing.skill_s.append(te - ts)
+            timing.control_s.append((ts - t0) + (t1 - te) + (t4 - t3))
             timing.record_s.append(t2 - t1)
             timing.plant_s.append(t3 - t2)
     finally:

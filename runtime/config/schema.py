@@ -217,7 +217,7 @@ class RecordingConfig(Strict):
     enabled: bool = True
     out_dir: str = "runs"
     application_id: str = "biassemble"
-    camera_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 5.0
+    camera_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 0.5  # plus every frame perception takes
     scene_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 50.0
 
 
