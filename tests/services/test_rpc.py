@@ -47,7 +47,9 @@ def test_plan_round_trip_matches_the_in_process_policy(services_yaml, children, 
     assert remote.source == "heuristic" and set(remote.grasps) == {"left", "right"}
     for arm in ("left", "right"):
         np.testing.assert_allclose(remote.grasps[arm].X_WG, local.grasps[arm].X_WG)
-        assert len(remote.candidates[arm]) == 6
+        assert len(remote.candidates[arm]) == len(local.candidates[arm]) >= 6
+        for r, c in zip(remote.candidates[arm], local.candidates[arm]):
+            np.testing.assert_allclose(r.X_WG, c.X_WG)
     np.testing.assert_allclose(remote.alignment, local.alignment)
     np.testing.assert_allclose(remote.disassembly_dir, local.disassembly_dir)
 
