@@ -70,12 +70,8 @@ def replay(cfg, pieces, ticks) -> tuple[float, float]:
         backend.close()
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--config", default=str(ROOT / "robot.yaml"))
-    ap.add_argument("--set", dest="overrides", action="append", default=[])
-    args = ap.parse_args()
-    cfg = load_config(args.config, args.overrides)
+def measure(cfg) -> dict:
+    """One default run with recording, then the bare replay of its commands."""
     captured: list[CommandCapture] = []
     pieces_seen: list = []
 
@@ -87,31 +83,46 @@ def main() -> None:
     episode.make_backend = capturing_backend
     with tempfile.TemporaryDirectory() as out:
         result = episode.run_episode(cfg, Path(out))
-    timing, verdict = result.timing, result.verdict
+    timing = result.timing
     sim_s = len(timing.plant_s) / cfg.controller.rate_hz
-    rtf = sim_s / timing.loop_wall_s
     bare_sim_s, bare_wall = replay(cfg, pieces_seen[0], captured[0].ticks)
-    bare_rtf = bare_sim_s / bare_wall
     tick_us = (np.asarray(timing.skill_s) + np.asarray(timing.control_s) + np.asarray(timing.record_s)) * 1e6
-    control_us = np.asarray(timing.control_s) * 1e6
     plant_s, skill_s = sum(timing.plant_s), sum(timing.skill_s)
-    runtime_s = sum(timing.control_s) + sum(timing.record_s)
-    share = lambda x: round(x / timing.loop_wall_s, 3)  # noqa: E731
+    control_s, record_s = sum(timing.control_s), sum(timing.record_s)
+    return {"rtf": sim_s / timing.loop_wall_s, "bare_rtf": bare_sim_s / bare_wall, "tick_us": tick_us,
+            "control_us": np.asarray(timing.control_s) * 1e6, "status": result.verdict.status, "sim_s": sim_s,
+            "wall": timing.loop_wall_s, "plant": plant_s, "skills": skill_s, "controller": control_s,
+            "recording": record_s}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--config", default=str(ROOT / "robot.yaml"))
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--repeats", type=int, default=3, help="runs; figures are medians (the machine is shared)")
+    args = ap.parse_args()
+    cfg = load_config(args.config, args.overrides)
+    runs = [measure(cfg) for _ in range(args.repeats)]
+    med = lambda key: float(np.median([r[key] for r in runs]))  # noqa: E731
+    rtf, bare = med("rtf"), med("bare_rtf")
+    tick_us = np.concatenate([r["tick_us"] for r in runs])
+    control_us = np.concatenate([r["control_us"] for r in runs])
+    runtime_s = med("controller") + med("recording")
     print(json.dumps({
         "real_time_factor": round(rtf, 3),
-        "bare_real_time_factor": round(bare_rtf, 3),
-        "overhead": round(1.0 - rtf / bare_rtf, 3),
-        "runtime_overhead": round(runtime_s / (plant_s + runtime_s), 3),
+        "bare_real_time_factor": round(bare, 3),
+        "overhead": round(1.0 - rtf / bare, 3),
+        "runtime_overhead": round(runtime_s / (med("plant") + runtime_s), 3),
         "tick_us_median": round(float(np.median(tick_us)), 1),
         "tick_us_p99": round(float(np.percentile(tick_us, 99)), 1),
         "controller_us_median": round(float(np.median(control_us)), 1),
         "controller_us_p99": round(float(np.percentile(control_us, 99)), 1),
-        "share_of_loop": {"plant": share(plant_s), "skills": share(skill_s),
-                          "controller": share(sum(timing.control_s)), "recording": share(sum(timing.record_s))},
-        "episode_status": verdict.status,
-        "sim_time_s": round(sim_s, 3),
-        "loop_wall_s": round(timing.loop_wall_s, 3),
-        "conditions": {"config": str(Path(args.config).name), "overrides": args.overrides,
+        "share_of_loop": {k: round(med(k) / med("wall"), 3) for k in ("plant", "skills", "controller", "recording")},
+        "real_time_factor_runs": [round(r["rtf"], 3) for r in runs],
+        "episode_status": [r["status"] for r in runs],
+        "sim_time_s": round(med("sim_s"), 3),
+        "loop_wall_s": round(med("wall"), 3),
+        "conditions": {"config": str(Path(args.config).name), "overrides": args.overrides, "repeats": args.repeats,
                        "controller_hz": cfg.controller.rate_hz, "plant_dt": cfg.backend.sim.time_step,
                        "recording": cfg.recording.enabled, "camera_hz": cfg.recording.camera_hz,
                        "scene_hz": cfg.recording.scene_hz, "cpus": os.cpu_count(),

@@ -16,6 +16,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 from pydrake.math import RotationMatrix
+from scipy.spatial.transform import Rotation
 
 from hw.types import Frame
 
@@ -47,6 +48,8 @@ class Recorder:
         self.step = 0
         self.sim_time = 0.0
         self._series: dict[str, tuple[list, list, list]] = defaultdict(lambda: ([], [], []))
+        # Rows that several entities share (one row per tick, split into columns at flush).
+        self._groups: dict[str, tuple[list[tuple[str, int]], tuple[list, list, list]]] = {}
         self._poses: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
         self._pending = 0
         self.rec: rr.RecordingStream | None = None
@@ -78,14 +81,27 @@ class Recorder:
         times.append(self.sim_time)
         rows.append(np.atleast_1d(np.asarray(values, dtype=float)).copy())
 
+    def series_group(self, name: str, parts: list[tuple[str, int]]) -> None:
+        """Declare a row layout: `parts` are (entity path, number of values) in row order."""
+        self._groups[name] = (parts, ([], [], []))
+
+    def group_row(self, name: str, row: np.ndarray) -> None:
+        """One tick's values for all the entities of a group, in one call (the per-tick hot path)."""
+        if not self.enabled:
+            return
+        steps, times, rows = self._groups[name][1]
+        steps.append(self.step)
+        times.append(self.sim_time)
+        rows.append(row)
+
     def pose(self, path: str, X: np.ndarray) -> None:
         if not self.enabled:
             return
-        steps, times, ts, qs = self._poses[path]
+        steps, times, ts, rs = self._poses[path]
         steps.append(self.step)
         times.append(self.sim_time)
         ts.append(X[:3, 3].copy())
-        qs.append(quat_xyzw(X[:3, :3]))
+        rs.append(X[:3, :3].copy())  # converted to quaternions in one batch at flush
 
     def tick_done(self) -> None:
         self._pending += 1
@@ -101,11 +117,20 @@ class Recorder:
                 self.rec.send_columns(path, indexes=self._indexes(steps, times),
                                       columns=rr.Scalars.columns(scalars=np.vstack(rows)))
                 steps.clear(), times.clear(), rows.clear()
-        for path, (steps, times, ts, qs) in self._poses.items():
+        for parts, (steps, times, rows) in self._groups.values():
             if steps:
+                table, start = np.vstack(rows), 0
+                for path, width in parts:
+                    self.rec.send_columns(path, indexes=self._indexes(steps, times),
+                                          columns=rr.Scalars.columns(scalars=table[:, start:start + width]))
+                    start += width
+                steps.clear(), times.clear(), rows.clear()
+        for path, (steps, times, ts, rs) in self._poses.items():
+            if steps:
+                quats = Rotation.from_matrix(np.stack(rs)).as_quat()  # x, y, z, w
                 self.rec.send_columns(path, indexes=self._indexes(steps, times),
-                                      columns=rr.Transform3D.columns(translation=np.vstack(ts), quaternion=np.vstack(qs)))
-                steps.clear(), times.clear(), ts.clear(), qs.clear()
+                                      columns=rr.Transform3D.columns(translation=np.vstack(ts), quaternion=quats))
+                steps.clear(), times.clear(), ts.clear(), rs.clear()
 
     @staticmethod
     def _indexes(steps: list, times: list) -> list:

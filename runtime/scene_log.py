@@ -24,6 +24,10 @@ class SceneLogger:
         rate = cfg.controller.rate_hz
         self.scene_every = max(1, round(rate / cfg.recording.scene_hz))
         self.camera_every = max(1, round(rate / cfg.recording.camera_hz))
+        for arm in cfg.arm_names:
+            recorder.series_group(arm, [(f"/joints/{arm}/q/measured", 7), (f"/joints/{arm}/q/commanded", 7),
+                                        (f"/joints/{arm}/dq/measured", 7), (f"/joints/{arm}/dq/commanded", 7),
+                                        (f"/joints/{arm}/gripper_width", 1)])
         if recorder.enabled:
             self._log_static()
 
@@ -58,11 +62,7 @@ class SceneLogger:
             return
         for arm in controller.arms:
             m, t = controller.measured[arm], controller.traj[arm]
-            rec.scalars(f"/joints/{arm}/q/measured", m.q)
-            rec.scalars(f"/joints/{arm}/q/commanded", t.q)
-            rec.scalars(f"/joints/{arm}/dq/measured", m.dq)
-            rec.scalars(f"/joints/{arm}/dq/commanded", t.dq)
-            rec.scalars(f"/joints/{arm}/gripper_width", m.gripper_width)
+            rec.group_row(arm, np.concatenate((m.q, t.q, m.dq, t.dq, (m.gripper_width,))))
         tick = controller.ticks
         if tick % self.scene_every == 0:
             for arm in controller.arms:

@@ -127,6 +127,8 @@ class SimBackend(Backend):
         self._simulator.Initialize()
         self._t0 = self._root.get_time()
         self._started = True
+        for camera in self.cameras():  # the renderer's first frame costs ~0.5 s: pay it before the episode
+            self.frame(camera)
 
     def close(self) -> None:
         self._closed = True
