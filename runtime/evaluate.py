@@ -42,15 +42,25 @@ def episode_specs(split: str, episodes: int, base_seed: int = 0) -> list[Episode
     return specs
 
 
+def _own_services(seed: int) -> list[str]:
+    """A key prefix and loopback ports of this episode's own (ports 20000-59999, two per episode)."""
+    base = 20000 + (2 * seed) % 40000
+    return [f"services.prefix=eval_{os.getpid()}_{seed}",
+            f"services.perception.endpoint=tcp/127.0.0.1:{base}",
+            f"services.affordance.endpoint=tcp/127.0.0.1:{base + 1}"]
+
+
 def _run_one(job: tuple[str, list[str], EpisodeSpec, str]) -> dict:
     """Worker: one episode of `spec` with the config at `config_path` (+ overrides)."""
     config_path, overrides, spec, out_dir = job
     from runtime.config import load_config
     from runtime.episode import run_episode
 
-    cfg = load_config(config_path, [*overrides, f"seed={spec.seed}", f"scene.placement_seed={spec.seed}",
-                                    f"scene.object.category={spec.category}",
-                                    f"scene.object.instance={spec.instance}"])
+    episode = [f"seed={spec.seed}", f"scene.placement_seed={spec.seed}", f"scene.object.category={spec.category}",
+               f"scene.object.instance={spec.instance}"]
+    cfg = load_config(config_path, [*overrides, *episode])
+    if cfg.services.launch == "auto":  # parallel episodes each start their own services: keep them apart
+        cfg = load_config(config_path, [*overrides, *episode, *_own_services(spec.seed)])
     t0 = time.perf_counter()
     try:
         v = run_episode(cfg, Path(out_dir)).verdict

@@ -43,3 +43,16 @@ def test_summary_table_and_result_files(tmp_path):
     assert [r["seed"] for r in table_rows] == ["0", "1", "2", "3"]
     assert table_rows[3]["bad_contacts"] == "left:a-b" and table_rows[2]["failed_phase"] == "pick"
     assert {"seed", "category", "instance", "delta_p_m", "delta_q_deg", "wall_time"} <= set(table_rows[0])
+
+
+def test_parallel_episodes_with_launched_services_get_their_own_ports_and_prefix():
+    from pathlib import Path
+
+    from runtime.config import load_config
+    from runtime.evaluate import _own_services
+
+    root = Path(__file__).resolve().parents[2]
+    cfgs = [load_config(root / "robot.yaml", ["services.launch=auto", *_own_services(seed)]) for seed in (0, 1)]
+    endpoints = {c.services.perception.endpoint for c in cfgs} | {c.services.affordance.endpoint for c in cfgs}
+    assert len(endpoints) == 4 and all(e.startswith("tcp/127.0.0.1:") for e in endpoints)
+    assert cfgs[0].services.prefix != cfgs[1].services.prefix
