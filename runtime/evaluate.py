@@ -5,7 +5,6 @@ Prints a per-category table of both success metrics (like the paper's Table 1) a
 breakdown; writes `results.json` ({"episodes": [...], "summary": ...}) and `results.csv`."""
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import multiprocessing as mp

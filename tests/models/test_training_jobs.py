@@ -1,7 +1,5 @@
 """The disassembly predictor, trained briefly on fractured objects from the objects package, beats a
 random-direction baseline on held-out pairs (the fraction of predicted directions that are feasible)."""
-import numpy as np
-import torch
 from objects import ObjectSpec
 
 from models.data.pairs import SceneSettings, build_pairs_from_objects
