@@ -36,9 +36,6 @@ class Controller:
         self.gripper_cmd[arm] = GripperCommand(float(np.clip(width, 0.0, 0.08)), float(force))
         self.backend.gripper(arm, self.gripper_cmd[arm])
 
-    def hold(self, arm: str) -> None:
-        self.traj[arm].hold()
-
     def halt(self) -> None:
         """Bring both arms to rest within the limits and refuse further goals (faults, Ctrl-C)."""
         self.halted = True

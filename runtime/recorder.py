@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-from pydrake.math import RotationMatrix
 from scipy.spatial.transform import Rotation
 
 from hw.types import Frame
@@ -34,8 +33,7 @@ def blueprint(arms: tuple[str, ...], cameras: list[str]) -> rrb.Blueprint:
 
 
 def quat_xyzw(R: np.ndarray) -> np.ndarray:
-    q = RotationMatrix(R).ToQuaternion()
-    return np.array([q.x(), q.y(), q.z(), q.w()])
+    return Rotation.from_matrix(R).as_quat()
 
 
 class Recorder:
