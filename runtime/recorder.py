@@ -25,11 +25,18 @@ LEVEL = {"INFO": rr.TextLogLevel.INFO, "WARN": rr.TextLogLevel.WARN, "ERROR": rr
 
 
 def blueprint(arms: tuple[str, ...], cameras: list[str]) -> rrb.Blueprint:
+    """3D scene (without the cameras' depth/label images, which would be drawn as clouds over it), the
+    camera images (colour; depth and labels are one click away), the joint plots and the task log, on
+    the `sim_time` timeline."""
     plots = [rrb.TimeSeriesView(origin=f"/joints/{a}", name=f"{a} joints") for a in arms]
-    cams = [rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=f"camera {c}") for c in cameras]
-    left = rrb.Vertical(rrb.Spatial3DView(origin="/world", name="scene"), *cams, row_shares=[3] + [2] * len(cams))
+    cams = [rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=f"camera {c}",
+                              contents=["+ $origin/**", "- $origin/depth", "- $origin/labels"]) for c in cameras]
+    hidden = [f"- /world/cameras/{c}/{image}" for c in cameras for image in ("depth", "labels")]
+    scene = rrb.Spatial3DView(origin="/world", name="scene", contents=["+ $origin/**", *hidden])
+    left = rrb.Vertical(scene, *cams, row_shares=[3] + [2] * len(cams))
     right = rrb.Vertical(*plots, rrb.TextLogView(origin="/task", name="task log"))
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), collapse_panels=True)
+    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), rrb.TimePanel(timeline="sim_time"),
+                         collapse_panels=True)
 
 
 def quat_xyzw(R: np.ndarray) -> np.ndarray:
