@@ -119,3 +119,19 @@ def test_interrupted_run_leaves_recording_and_verdict(tmp_path):
     assert "/task/verdict" in entities(chunks)
     _, _, dq = scalars(chunks, "/joints/left/dq/commanded")
     assert np.abs(dq[-1]).max() < 1e-6, "an interrupt brings the arms to rest"
+
+
+def test_the_default_robot_yaml_runs_a_whole_assembly_episode(tmp_path, robot_yaml):
+    """`runtime run robot.yaml` as shipped: a full pick/align/assemble episode on a fractured object that
+    ends in a verdict with the assembly metrics (whether it assembles is the evaluation's business)."""
+    r = run_cli("run", str(robot_yaml), "--out", str(tmp_path), timeout=600)
+    run_dir = only_run_dir(tmp_path)
+    verdict = json.loads((run_dir / "verdict.json").read_text())
+    assert verdict["status"] in ("succeeded", "failed"), verdict["reason"]
+    assert r.returncode == (0 if verdict["status"] == "succeeded" else 1)
+    assert verdict["delta_p_m"] is not None and verdict["delta_q_deg"] is not None
+    assert isinstance(verdict["success_paper"], bool) and isinstance(verdict["success_strict"], bool)
+    assert verdict["transitions"] and verdict["transitions"][0]["state"] == "pick"
+    ents = entities(load_chunks(run_dir / "recording.rrd"))
+    assert {"/world/objects/piece_0/mesh", "/world/objects/piece_1/mesh", "/task/phase/pick"} <= ents
+    assert any(e.startswith("/world/plan/") for e in ents), "the plan is drawn in 3D"
