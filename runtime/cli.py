@@ -50,7 +50,12 @@ def cmd_run(args) -> int:
     stop.install()
     result = run_episode(cfg, out, stop=stop)
     v = result.verdict
-    print(f"{v.status}: {v.reason}" + (f" (state {v.failed_state})" if v.failed_state else ""))
+    print(f"task {v.status}: {v.reason}" + (f" (state {v.failed_state})" if v.failed_state else ""))
+    if v.delta_p_m is not None:
+        yes = {True: "yes", False: "no", None: "-"}
+        print(f"  assembly: delta_p {v.delta_p_m * 100:.1f} cm, delta_q {v.delta_q_deg:.1f} deg; assembled by the "
+              f"paper's metric: {yes[v.success_paper]}, strictly: {yes[v.success_strict]}"
+              + (f"; bad contacts: {', '.join(v.bad_contacts)}" if v.bad_contacts else ""))
     print(f"  sim time {v.sim_time:.2f} s, wall {v.wall_time:.2f} s")
     if result.rrd:
         print(f"  recording: {result.rrd}   (view: rerun {result.rrd})")
