@@ -45,14 +45,17 @@ task:
     pick:
       skill: pick
       impl: heuristic
+      # A firm grip (the hand's peak is 140 N): at 60 N the pieces turned 20-40 deg in the hand on the carry.
+      params: {grasp_force_n: 120}
       timeout_s: 12
       retries: 5
       transitions: {succeeded: align, failed: fail, timed_out: fail}
     align:
       skill: align
       impl: heuristic
-      params: {gap_m: 0.05}
-      timeout_s: 8
+      # A slower carry, then up to 3 corrections from the re-measured in-hand pose.
+      params: {gap_m: 0.05, speed: 0.3}
+      timeout_s: 15
       transitions: {succeeded: assemble, failed: fail, timed_out: fail}
     assemble:
       skill: assemble

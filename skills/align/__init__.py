@@ -9,10 +9,17 @@ piece's imaginary-shape part onto its observed cloud, seeded by the registration
 through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
 line between the robots), then also moved lower or further from the arms' bases, until both arms have
-IK solutions, there and at the assembled pose."""
+IK solutions, there and at the assembled pose.
+
+A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
+carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
+pose is measured again and, while the piece's pose misses its target by more than `correct_m` /
+`correct_deg`, the gripper goes to the target eq. 2 gives for the new in-hand pose (slowly, so the
+correction does not turn it again), up to `corrections` times. `assemble` starts from the last
+measurement."""
 from __future__ import annotations
 
-from typing import Annotated, ClassVar
+from typing import Annotated, ClassVar, Generator
 
 import numpy as np
 import rerun as rr
@@ -54,11 +61,21 @@ def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray
     return {arm: X_WP @ inverse(in_hand[arm]) for arm, X_WP in pieces.items()}
 
 
+def pose_error(A: np.ndarray, B: np.ndarray) -> tuple[float, float]:
+    """(translation in m, rotation in deg) between two poses."""
+    cos = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3])), float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
     settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
     max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
+    corrections: Annotated[int, Field(ge=0, le=10)] = 3
+    correction_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
+    correct_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003
+    correct_deg: Annotated[float, Field(gt=0.0, le=30.0)] = 2.0
 
 
 class AlignSkill(Skill):
@@ -82,25 +99,70 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces in the hands: {exc}")
         direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
-        for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
-            M = translated(turned_about(plan.alignment, direction, np.radians(roll)), np.asarray(offset))
-            targets = gripper_targets(piece_targets(M, direction, p.gap_m, ctx.arms), in_hand)
-            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
-            if all(q is not None for q in goals.values()) and self._can_assemble(M, direction, in_hand, goals):
-                break
-        else:
+        found = self._reachable_alignment(plan.alignment, direction, in_hand)
+        if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")
-        ctx.blackboard[ALIGN_KEY] = {"M": M, "direction": direction, "in_hand": in_hand, "gap": p.gap_m,
-                                     "roll_deg": roll}
+        M, roll, targets, goals = found
         self._log(M, direction, targets)
         if not (yield from move_or_block(ctx, goals, p.speed)):
             ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
         yield from ctx.wait(p.settle_s)
-        dropped = [arm for arm in ctx.arms if ctx.state(arm).gripper_width < 0.002]
-        if dropped:
+        if dropped := self._dropped():
             return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
+        M, roll, in_hand = yield from self._correct(parts, plan.alignment, direction, M, roll, in_hand)
+        if dropped := self._dropped():
+            return Result.fail(f"{', '.join(dropped)} lost its piece while correcting the alignment pose")
+        ctx.blackboard[ALIGN_KEY] = {"M": M, "direction": direction, "in_hand": in_hand, "gap": p.gap_m,
+                                     "roll_deg": roll}
         return Result.ok(f"aligned (turned {roll} deg about the direction)")
+
+    def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                             ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
+        """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
+        moved one both arms reach, there and at the assembled pose."""
+        ctx = self.ctx
+        for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
+            M = translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset))
+            targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
+            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
+            if all(q is not None for q in goals.values()) and self._can_assemble(M, direction, in_hand, goals):
+                return M, roll, targets, goals
+        return None
+
+    def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
+                 roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
+        """Measure the in-hand poses again and move the grippers until the pieces sit at their targets
+        (at M, else at the first reachable turned / moved alignment pose); returns (M, roll, in-hand poses)."""
+        ctx, p = self.ctx, self.params
+        for _ in range(p.corrections):
+            try:
+                again = self.measure_in_hand(parts)
+            except PlanningError as exc:
+                ctx.log(f"align: no correction ({exc})", "WARN")
+                break
+            pieces = piece_targets(M, direction, p.gap_m, ctx.arms)
+            misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in ctx.arms}
+            ctx.log("align: pieces off their targets by " + ", ".join(
+                f"{arm} {dp * 1000:.1f} mm {dq:.1f} deg" for arm, (dp, dq) in misses.items()))
+            in_hand = again
+            if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
+                break
+            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
+            if any(q is None for q in goals.values()) or not self._can_assemble(M, direction, again, goals):
+                found = self._reachable_alignment(planned, direction, again)
+                if found is None:
+                    ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
+                    break
+                M, roll, _, goals = found
+            yield from move_or_block(ctx, goals, p.correction_speed)
+            yield from ctx.wait(p.settle_s)
+            if self._dropped():
+                break
+        return M, roll, in_hand
+
+    def _dropped(self) -> list[str]:
+        return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]
 
     def _can_assemble(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                       goals: dict[str, np.ndarray]) -> bool:

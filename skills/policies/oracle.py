@@ -4,8 +4,9 @@ aid: when the oracle fails, the fault is in execution (IK, control, friction), n
 
 Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
 approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
-material between the pads, nothing where the open fingers or the palm would be, fingertips above the
-table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
+material between the pads, pressed squarely (surface normals along the finger line where the pads
+land: on a slanted face the closing fingers turn the piece by tens of degrees), nothing where the open
+fingers or the palm would be, fingertips above the table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
 hand (fingers, palm, wrist) must stay on its piece's side of the plane between the pieces, or the two
 hands would meet before the pieces do. Among those: near the piece's
 centre of mass (little torque to slip), as much along the assembly motion as possible, top-down on the
@@ -47,6 +48,8 @@ class OracleParams(BaseModel):
     seam_margin_m: float = Field(0.005, ge=-0.05, le=0.05, description="how far the hand may reach past the "
                                  "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
+    min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
+                               "surface normals where the pads press (lower: the closing turns the piece)")
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -148,8 +151,9 @@ class OraclePolicy(Policy):
         `relaxed` (when nothing passes): the hand may cross the plane between the pieces."""
         piece = self.asset.piece(part)
         mesh = piece.mesh()
-        cloud, _ = _sample_surface(mesh, 3000, rng)
+        cloud, cloud_normals = _sample_surface(mesh, 3000, rng)
         cloud_w = cloud @ X_WP[:3, :3].T + X_WP[:3, 3]
+        cloud_nw = cloud_normals @ X_WP[:3, :3].T
         contacts, normals = _sample_surface(mesh, self.params.samples, rng)
         contacts_w = contacts @ X_WP[:3, :3].T + X_WP[:3, 3]
         normals_w = normals @ X_WP[:3, :3].T
@@ -172,8 +176,8 @@ class OraclePolicy(Policy):
                         X = np.eye(4)
                         X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
                         X[:3, 3] = contact + depth * approach
-                        score = self._score(X, cloud_w, other_w, com_w, size, alignment, X_WP, behind,
-                                            None if relaxed else seam, arm)
+                        score = self._score(X, cloud_w, cloud_nw, other_w, com_w, size, alignment, X_WP,
+                                            behind, None if relaxed else seam, arm)
                         if score is not None:
                             scored.append((score, GraspPose(part, X, contact, score)))
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
@@ -203,7 +207,8 @@ class OraclePolicy(Policy):
                 out.append(a)
         return out
 
-    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, other_w: np.ndarray, com_w: np.ndarray, size: float,
+    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, normals_w: np.ndarray, other_w: np.ndarray,
+               com_w: np.ndarray, size: float,
                alignment: np.ndarray, X_WP: np.ndarray, behind: float, seam: tuple[float, np.ndarray] | None,
                arm: str) -> float | None:
         R, t = X_WG[:3, :3], X_WG[:3, 3]
@@ -215,6 +220,9 @@ class OraclePolicy(Policy):
         span_lo, span_hi = y[pads].min(), y[pads].max()
         if not MIN_SPAN_M <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
             return None
+        squeeze = self._squeeze(y[pads], np.abs(normals_w[pads] @ R[:, 1]), span_lo, span_hi)
+        if squeeze < self.params.min_squeeze and seam is not None:
+            return None  # the closing fingers would turn the piece on a slanted surface
         open_half = pregrasp_width(p[pads]) / 2  # as far as `pick` opens the fingers for it
         finger_band = (np.abs(x) <= PAD_HALF_X + 0.002) & (z >= -FINGER_LEN) & (z <= PAD_HALF_Z)
         if np.any(finger_band & (np.abs(y) >= open_half - 0.003) & (np.abs(y) <= open_half + FINGER_THICK)):
@@ -231,7 +239,7 @@ class OraclePolicy(Policy):
             return None
         centring = abs(span_hi + span_lo) / 2
         score = -np.linalg.norm(t - com_w) / size - 2.0 * centring / FINGER_OPEN_HALF - 1.0 * (1 + R[2, 2])
-        score += 1.0 * behind
+        score += 1.0 * behind + 2.0 * squeeze
         X_align = alignment @ np.linalg.inv(X_WP) @ X_WG  # at the alignment pose, no slip assumed
         base = self.arm_bases.get(arm)
         if base is not None:
@@ -240,6 +248,14 @@ class OraclePolicy(Policy):
             score += 0.5 * float(X_align[:3, 2] @ _unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
         return float(score)
+
+    @staticmethod
+    def _squeeze(y: np.ndarray, normal_along_y: np.ndarray, lo: float, hi: float, band: float = 0.002) -> float:
+        """How squarely the pads press: on each side, the mean |cos| between the surface normal and the
+        finger line over the outermost material (the worse side counts). 1: faces normal to the closing,
+        which the pads clamp without turning the piece."""
+        sides = (y <= lo + band, y >= hi - band)
+        return float(min(normal_along_y[side].mean() for side in sides))
 
     @staticmethod
     def _in_hand(points_w: np.ndarray, X_WG: np.ndarray, margin: float) -> bool:

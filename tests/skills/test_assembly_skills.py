@@ -7,7 +7,7 @@ from pathlib import Path
 
 from runtime.config import load_config
 from runtime.episode import run_episode
-from runtime.recording_reader import entities, load_chunks
+from runtime.recording_reader import entities, load_chunks, texts
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -44,6 +44,7 @@ def test_oracle_picks_aligns_and_assembles_the_box(box_overrides, tmp_path):
     seen = entities(chunks)
     assert {"/world/events/contact", "/world/plan/assembly_direction", "/world/pick/chosen/approach"} <= seen, seen
     assert any(e.startswith("/world/plan/alignment_target/") for e in seen)
+    assert any(t.startswith("align: pieces off their targets") for t in texts(chunks, "/task/events"))
 
 
 def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
