@@ -8,8 +8,8 @@ the piece's model frame in the gripper frame. `heuristic`/`service` measure it w
 piece's imaginary-shape part onto its observed cloud, seeded by the registration on the table carried
 through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
-line between the robots), then also moved lower or further from the arms' bases, until both arms have
-IK solutions, there and at the assembled pose.
+line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
+until both arms have IK solutions, there and at the assembled pose.
 
 A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
 carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
@@ -19,7 +19,7 @@ correction does not turn it again), up to `corrections` times. `assemble` starts
 measurement."""
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Generator
+from typing import Annotated, ClassVar, Generator, Literal
 
 import numpy as np
 import rerun as rr
@@ -36,7 +36,8 @@ ALIGN_KEY = "alignment"  # blackboard: AlignmentState
 TABLE_REGISTRATION_KEY = "table_registration"
 REGISTRATION_STARTS = 64  # rotations tried when registering a piece on the table (many pieces look alike turned)  # blackboard: part -> X_W_model on the table
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
-SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08))  # the pose moved, if unreachable
+SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
+            (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -76,6 +77,10 @@ class AlignParams(SkillParams):
     correction_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
     correct_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003
     correct_deg: Annotated[float, Field(gt=0.0, le=30.0)] = 2.0
+    # heuristic/service: the in-hand pose from ICP on the camera's view of the held piece ("camera"), or
+    # from the registration on the table carried through the hand's motion since the grasp ("grasp",
+    # paper eq. 2 with a rigid grasp; blind to slip, but not fooled by a near-symmetric piece's partial view).
+    in_hand_from: Literal["camera", "grasp"] = "camera"
 
 
 class AlignSkill(Skill):
@@ -195,7 +200,7 @@ class HeuristicAlign(AlignSkill):
             raise PlanningError("no first observation / imaginary shape on the blackboard")
         on_table = bb.setdefault(TABLE_REGISTRATION_KEY, {})
         try:
-            now = observe_parts(ctx)
+            now = observe_parts(ctx) if p.in_hand_from == "camera" else None
         except PlanningError as exc:  # a hand hides its piece: trust the grasp held it rigidly (paper eq. 2)
             ctx.log(f"align: in-hand pose from the hand motion alone ({exc})", "WARN")
             now = None

@@ -186,13 +186,22 @@ class OraclePolicy(Policy):
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
-        chosen: list[GraspPose] = []
-        for _, grasp in scored:  # spread the candidates: no two within 1 cm and 20 deg
+        chosen = self._spread([g for _, g in scored], [])
+        if len(chosen) < self.params.n_candidates and not relaxed:
+            # Too few for pick to find a reachable one: after them, the best grasps that may meet the other hand.
+            chosen = self._spread(self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng,
+                                                        relaxed=True), chosen)
+        return chosen
+
+    def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose]) -> list[GraspPose]:
+        """`chosen` extended by the `ranked` grasps, no two within 1 cm and 20 deg, up to n_candidates."""
+        chosen = list(chosen)
+        for grasp in ranked:
+            if len(chosen) >= self.params.n_candidates:
+                break
             if all(np.linalg.norm(grasp.X_WG[:3, 3] - g.X_WG[:3, 3]) > 0.01
                    or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen):
                 chosen.append(grasp)
-            if len(chosen) == self.params.n_candidates:
-                break
         return chosen
 
     @staticmethod
