@@ -9,7 +9,8 @@ piece's imaginary-shape part onto its observed cloud, seeded by the registration
 through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
 line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
-until both arms have IK solutions, there and at the assembled pose.
+until both arms have IK solutions, there and at the assembled pose (else the first pose reached at
+the gap: `assemble` then goes along the line as far as the arms reach).
 
 A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
 carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
@@ -127,13 +128,19 @@ class AlignSkill(Skill):
         """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
         moved one both arms reach, there and at the assembled pose."""
         ctx = self.ctx
+        reachable = None  # the first pose reached at the gap only: assemble then goes as far as it can
         for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
             M = translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset))
             targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
-            if all(q is not None for q in goals.values()) and self._can_assemble(M, direction, in_hand, goals):
-                return M, roll, targets, goals
-        return None
+            if all(q is not None for q in goals.values()):
+                if self._can_assemble(M, direction, in_hand, goals):
+                    return M, roll, targets, goals
+                reachable = reachable or (M, roll, targets, goals)
+        if reachable is not None:
+            ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
+                    "WARN")
+        return reachable
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
