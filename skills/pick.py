@@ -27,6 +27,7 @@ from pydantic import Field
 from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
+from skills.geometry import sample_surface
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.plan import AssemblyPlan, GraspPose
@@ -60,14 +61,7 @@ def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> dict[str
     rng = np.random.default_rng(seed)
     shape = {}
     for piece in asset.pieces:
-        mesh = piece.mesh()
-        areas = mesh.area_faces
-        faces = rng.choice(len(areas), size=n, p=areas / areas.sum())
-        u, v = rng.random((2, n))
-        flip = u + v > 1
-        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-        tri = mesh.triangles[faces]
-        shape[piece.name] = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+        shape[piece.name] = sample_surface(piece.mesh(), n, rng)[0]
     return shape
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from perception.observation import Observation, PartCloud
+from skills.geometry import rotation_about, rotation_between, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
 from skills.pick import pregrasp_width
@@ -82,33 +83,12 @@ class HeuristicParams(BaseModel):
     min_abs_y: float = Field(0.8, ge=0, le=1, description="required |y| of the turned separation direction")
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
-
-
 def _random_perpendicular(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     while True:
         r = rng.normal(size=3)
         r -= r.dot(v) * v
         if np.linalg.norm(r) > 1e-6:
-            return _unit(r)
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: rotation by `angle` rad about unit `axis`."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
-
-
-def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking unit `a` onto unit `b`."""
-    axis = np.cross(a, b)
-    s, c = np.linalg.norm(axis), float(np.dot(a, b))
-    if s < 1e-9:
-        if c > 0:
-            return np.eye(3)
-        return _rotation(_unit(np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])), np.pi)
-    return _rotation(axis / s, np.arctan2(s, c))
+            return unit(r)
 
 
 def _pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -137,7 +117,7 @@ class HeuristicPolicy(Policy):
         tilt = min(p.approach_max_deg, abs(rng.normal(0.0, p.approach_sigma_deg)))
         tilt = max(0.0, tilt + rng.uniform(-p.approach_jitter_deg, p.approach_jitter_deg))
         side = _random_perpendicular(inward, rng)
-        return _unit(np.cos(np.radians(tilt)) * inward + np.sin(np.radians(tilt)) * side)
+        return unit(np.cos(np.radians(tilt)) * inward + np.sin(np.radians(tilt)) * side)
 
     def _sample_approach(self, part: str, cloud: PartCloud, eligible: np.ndarray,
                          rng: np.random.Generator) -> tuple[int, np.ndarray]:
@@ -145,7 +125,7 @@ class HeuristicPolicy(Policy):
         p = self.params
         for _ in range(p.tries):
             index = int(rng.choice(eligible))
-            approach = self._approach(-_unit(cloud.normals[index]), rng)
+            approach = self._approach(-unit(cloud.normals[index]), rng)
             if approach[2] <= p.max_approach_up:
                 return index, approach
         raise PlanningError(f"part {part!r}: {p.tries} sampled approach axes all pointed up from below")
@@ -157,7 +137,7 @@ class HeuristicPolicy(Policy):
         position = contact + p.grasp_depth_m * approach
         out = []
         for k in range(count):
-            x_k = _rotation(approach, np.radians(k * p.candidate_step_deg)) @ x_axis
+            x_k = rotation_about(approach, np.radians(k * p.candidate_step_deg)) @ x_axis
             rotation = np.column_stack([x_k, np.cross(approach, x_k), approach])
             out.append(GraspPose(part=part, X_WG=_pose(rotation, position), contact_point=contact))
         return out
@@ -210,23 +190,23 @@ class HeuristicPolicy(Policy):
         separation = centres[1] - centres[0]
         if np.linalg.norm(separation) < 1e-6:
             raise PlanningError(f"parts {names[0]!r} and {names[1]!r} have the same centroid: no separation direction")
-        separation = _unit(separation)
+        separation = unit(separation)
         target = (observed[0] + observed[1]) / 2 + np.array([0.0, 0.0, p.lift_m])
         yaw = np.eye(3)
         if np.linalg.norm(separation[:2]) > 1e-6:  # turn about z first so the tilts have a chance
             horizontal = np.array([separation[0], separation[1], 0.0])
-            yaw = _rotation_between(_unit(horizontal), np.array([0.0, towards_second, 0.0]))
+            yaw = rotation_between(unit(horizontal), np.array([0.0, towards_second, 0.0]))
         limit = np.radians(p.max_tilt_deg)
         for _ in range(p.tries):
-            tilt = (_rotation(np.array([1.0, 0, 0]), rng.uniform(-limit, limit))
-                    @ _rotation(np.array([0, 1.0, 0]), rng.uniform(-limit, limit)))
+            tilt = (rotation_about(np.array([1.0, 0, 0]), rng.uniform(-limit, limit))
+                    @ rotation_about(np.array([0, 1.0, 0]), rng.uniform(-limit, limit)))
             rotation = tilt @ yaw
             if (rotation @ separation)[1] * towards_second > p.min_abs_y:
                 break
         else:  # e.g. a vertical seam: tilts of 45 deg cannot reach |y| > 0.8; take the direct turn
-            rotation = _rotation_between(separation, np.array([0.0, towards_second, 0.0]))
+            rotation = rotation_between(separation, np.array([0.0, towards_second, 0.0]))
         alignment = _pose(rotation, target) @ _pose(np.eye(3), -centre)
-        return _unit(rotation @ separation), alignment
+        return unit(rotation @ separation), alignment
 
     # -- the plan ------------------------------------------------------------------------------------
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hw.backend import GroundTruth
 from perception.observation import Observation
+from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
 from skills.pick import pregrasp_width
@@ -52,25 +53,6 @@ class OracleParams(BaseModel):
                                "surface normals where the pads press (lower: the closing turns the piece)")
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
-
-
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    axis = np.cross(a, b)
-    s, c = np.linalg.norm(axis), float(np.dot(a, b))
-    if s < 1e-9:
-        if c > 0:
-            return np.eye(3)
-        return _rotation(_unit(np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])), np.pi)
-    return _rotation(axis / s, np.arctan2(s, c))
-
-
 def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
     """In the object frame: the direction piece 1 slides away from piece 0, the middle of the free cone
     found by `objects.disassembly` (FCL on the true collision parts); the area-weighted mean seam normal
@@ -79,7 +61,7 @@ def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
     from objects.errors import ObjectError
 
     try:
-        return _unit(feasible_directions(asset, moving=1, n_dirs=n_dirs).central_direction())
+        return unit(feasible_directions(asset, moving=1, n_dirs=n_dirs).central_direction())
     except ObjectError:
         pass
     p0, p1 = asset.pieces[0], asset.pieces[1]
@@ -88,8 +70,8 @@ def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
     normal = (mesh0.face_normals[seam] * mesh0.area_faces[seam, None]).sum(axis=0) if seam.any() else np.zeros(3)
     offset = np.asarray(p1.com, float) - np.asarray(p0.com, float)
     if np.linalg.norm(normal) < 1e-9:
-        return _unit(offset)
-    normal = _unit(normal)
+        return unit(offset)
+    normal = unit(normal)
     return normal if normal @ offset >= 0 else -normal
 
 
@@ -97,19 +79,8 @@ def alignment_rotation(direction: np.ndarray, towards: float) -> np.ndarray:
     """A rotation taking the object-frame `direction` onto world +-y (`towards`), turned about y so the
     object's own z axis stays as upright as it can."""
     base = rotation_between(direction, np.array([0.0, towards, 0.0]))
-    rolls = [_rotation(np.array([0.0, 1.0, 0.0]), a) @ base for a in np.linspace(0, 2 * np.pi, 72, endpoint=False)]
+    rolls = [rotation_about(np.array([0.0, 1.0, 0.0]), a) @ base for a in np.linspace(0, 2 * np.pi, 72, endpoint=False)]
     return max(rolls, key=lambda R: R[2, 2])
-
-
-def _sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    areas = mesh.area_faces
-    faces = rng.choice(len(areas), size=n, p=areas / areas.sum())
-    u, v = rng.random((2, n))
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    tri = mesh.triangles[faces]
-    points = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
-    return points, mesh.face_normals[faces]
 
 
 class OraclePolicy(Policy):
@@ -135,7 +106,7 @@ class OraclePolicy(Policy):
         alignment[:3, :3] = rotation
         alignment[:3, 3] = [centre[0], 0.0, self.table_top_z + self.params.lift_m]
         d_world = rotation @ d_object
-        surfaces = {name: _sample_surface(self.asset.piece(name).mesh(), 3000, rng)[0] for name in names}
+        surfaces = {name: sample_surface(self.asset.piece(name).mesh(), 3000, rng)[0] for name in names}
         candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, sign * d_world,
                                                  surfaces[other], rng)
                       for arm, name, other, sign in zip(arms, names, names[::-1], (1.0, -1.0))}
@@ -151,10 +122,10 @@ class OraclePolicy(Policy):
         `relaxed` (when nothing passes): the hand may cross the plane between the pieces."""
         piece = self.asset.piece(part)
         mesh = piece.mesh()
-        cloud, cloud_normals = _sample_surface(mesh, 3000, rng)
+        cloud, cloud_normals = sample_surface(mesh, 3000, rng)
         cloud_w = cloud @ X_WP[:3, :3].T + X_WP[:3, 3]
         cloud_nw = cloud_normals @ X_WP[:3, :3].T
-        contacts, normals = _sample_surface(mesh, self.params.samples, rng)
+        contacts, normals = sample_surface(mesh, self.params.samples, rng)
         contacts_w = contacts @ X_WP[:3, :3].T + X_WP[:3, 3]
         normals_w = normals @ X_WP[:3, :3].T
         com_w = X_WP[:3, :3] @ np.asarray(piece.com, float) + X_WP[:3, 3]
@@ -169,10 +140,10 @@ class OraclePolicy(Policy):
                 behind = float(approach @ behind_w)  # the approach at the alignment pose, along the motion
                 if behind < self.params.min_behind and not relaxed:
                     continue
-                x0 = _unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
+                x0 = unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
                 for depth in (0.008, 0.018):
                     for angle in np.radians(np.arange(0, 180, 30)):
-                        x = _rotation(approach, angle) @ x0
+                        x = rotation_about(approach, angle) @ x0
                         X = np.eye(4)
                         X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
                         X[:3, 3] = contact + depth * approach
@@ -208,10 +179,10 @@ class OraclePolicy(Policy):
     def _approaches(normal: np.ndarray, behind: np.ndarray) -> list[np.ndarray]:
         """Top-down, the inward normal, the assembly motion and their halfway blends; never from below."""
         down = np.array([0.0, 0.0, -1.0])
-        base = [down, _unit(-normal), _unit(behind)]
+        base = [down, unit(-normal), unit(behind)]
         blends = [a + b for i, a in enumerate(base) for b in base[i + 1:] if np.linalg.norm(a + b) > 1e-3]
         out: list[np.ndarray] = []
-        for a in [*base, *(_unit(b) for b in blends)]:
+        for a in [*base, *(unit(b) for b in blends)]:
             if a[2] <= 0.0 and all(a @ b < 0.995 for b in out):
                 out.append(a)
         return out
@@ -254,7 +225,7 @@ class OraclePolicy(Policy):
         if base is not None:
             outward = X_align[:3, 3] - base
             outward[2] = 0.0
-            score += 0.5 * float(X_align[:3, 2] @ _unit(outward))
+            score += 0.5 * float(X_align[:3, 2] @ unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
         return float(score)
 

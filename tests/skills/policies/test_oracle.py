@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from skills.policies.oracle import OraclePolicy, _sample_surface
+from skills.geometry import sample_surface
+from skills.policies.oracle import OraclePolicy
 
 
 def _squeeze_of_box(turn_deg: float) -> float:
     box = trimesh.creation.box(extents=(0.04, 0.04, 0.04))
-    points, normals = _sample_surface(box, 20000, np.random.default_rng(0))
+    points, normals = sample_surface(box, 20000, np.random.default_rng(0))
     a = np.radians(turn_deg)
     finger_line = np.array([np.cos(a), np.sin(a), 0.0])  # the gripper's y axis, across the box
     y = points @ finger_line
