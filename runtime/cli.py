@@ -58,7 +58,8 @@ def cmd_run(args) -> int:
               + (f"; bad contacts: {', '.join(v.bad_contacts)}" if v.bad_contacts else ""))
     print(f"  sim time {v.sim_time:.2f} s, wall {v.wall_time:.2f} s")
     if result.rrd:
-        print(f"  recording: {result.rrd}   (view: rerun {result.rrd})")
+        viewer = Path(sys.executable).parent / "rerun"  # the viewer installed beside this Python
+        print(f"  recording: {result.rrd}   (view: {viewer if viewer.exists() else 'rerun'} {result.rrd})")
     print(f"  verdict:   {result.run_dir / 'verdict.json'}")
     return {"succeeded": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(v.status, EXIT_FAILED)
 
