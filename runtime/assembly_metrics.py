@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hw.backend import GroundTruth
+from skills.geometry import pose_error
 
 PAPER_DP_FRACTION = 0.5  # 0.2 units of a 0.4-unit object
 PAPER_DQ_DEG = 30.0
@@ -39,14 +40,6 @@ class AssemblyMetrics:
     object_size_m: float = 0.0
     success_paper: bool = False
     success_strict: bool = False
-
-
-def relative_error(X_a: np.ndarray, X_b: np.ndarray) -> tuple[float, float]:
-    """(distance between the frames' origins, angle of the relative rotation in degrees)."""
-    dp = float(np.linalg.norm(X_a[:3, 3] - X_b[:3, 3]))
-    R = X_a[:3, :3].T @ X_b[:3, :3]
-    dq = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
-    return dp, dq
 
 
 def axis_tilt_deg(X_a: np.ndarray, X_b: np.ndarray) -> float:
@@ -88,7 +81,7 @@ def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> Assemb
     """The verdict's metrics at the current instant. `parts`: arm -> piece name (arm order = piece order)."""
     names = list(parts.values())
     poses = truth.object_poses()
-    dp, dq = relative_error(poses[names[0]], poses[names[1]])
+    dp, dq = pose_error(poses[names[0]], poses[names[1]])
     if getattr(asset, "kind", "") == "bottle_cap":
         dq = axis_tilt_deg(poses[names[0]], poses[names[1]])
     bad, robots_touch = contact_problems(truth.contacts(), parts)

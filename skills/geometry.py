@@ -26,6 +26,12 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return rotation_about(axis / s, np.arctan2(s, c))
 
 
+def pose_error(A: np.ndarray, B: np.ndarray) -> tuple[float, float]:
+    """(distance between the frames' origins in m, angle of their relative rotation in degrees)."""
+    cos = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3])), float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
 def sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """`n` points spread uniformly over a trimesh's surface (area-weighted faces, uniform in each
     triangle) and the normals of their faces."""

@@ -16,6 +16,13 @@ Vec7 = Annotated[list[float], Field(min_length=7, max_length=7)]
 PositiveFloat = Annotated[float, Field(gt=0)]
 
 
+def _unique_names(items: list, what: str) -> list:
+    names = [item.name for item in items]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{what} names must be unique (got {names})")
+    return items
+
+
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
@@ -178,10 +185,7 @@ class SceneConfig(Strict):
     @field_validator("cameras")
     @classmethod
     def _unique(cls, v: list[CameraConfig]) -> list[CameraConfig]:
-        names = [c.name for c in v]
-        if len(set(names)) != len(names):
-            raise ValueError(f"camera names must be unique (got {names})")
-        return v
+        return _unique_names(v, "camera")
 
 
 Outcome = Literal["succeeded", "failed", "timed_out"]
@@ -235,10 +239,7 @@ class RobotConfig(Strict):
     @field_validator("arms")
     @classmethod
     def _arm_names(cls, arms: list[ArmConfig]) -> list[ArmConfig]:
-        names = [a.name for a in arms]
-        if len(set(names)) != len(names):
-            raise ValueError(f"arm names must be unique (got {names})")
-        return arms
+        return _unique_names(arms, "arm")
 
     @property
     def arm_names(self) -> tuple[str, str]:

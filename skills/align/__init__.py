@@ -27,6 +27,7 @@ import rerun as rr
 from pydantic import Field
 
 from skills.align.in_hand import register
+from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
                          move_or_block, observe_parts, solve_ik_within_limits, translated)
@@ -61,12 +62,6 @@ def piece_targets(M: np.ndarray, direction: np.ndarray, gap: float, arms: tuple[
 def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Paper eq. 2: the gripper pose that puts the held piece (X_G_P) at its target pose."""
     return {arm: X_WP @ inverse(in_hand[arm]) for arm, X_WP in pieces.items()}
-
-
-def pose_error(A: np.ndarray, B: np.ndarray) -> tuple[float, float]:
-    """(translation in m, rotation in deg) between two poses."""
-    cos = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
-    return float(np.linalg.norm(A[:3, 3] - B[:3, 3])), float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 class AlignParams(SkillParams):

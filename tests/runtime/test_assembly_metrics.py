@@ -8,7 +8,8 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from hw.backend import Contact, GroundTruth
-from runtime.assembly_metrics import assembly_metrics, contact_problems, object_size, relative_error
+from runtime.assembly_metrics import assembly_metrics, contact_problems, object_size
+from skills.geometry import pose_error as relative_error
 
 PARTS = {"left": "piece_0", "right": "piece_1"}
 
