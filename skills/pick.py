@@ -28,6 +28,7 @@ from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
 from skills.geometry import sample_surface
+from skills.hand import pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.plan import AssemblyPlan, GraspPose
@@ -127,20 +128,6 @@ def close_gripper(ctx, arms: list[str], force: float, max_s: float = 1.0) -> Gen
                         all(abs(ctx.state(a).gripper_speed) < 5e-3 for a in arms))
 
 
-FINGER_PAD_HALF_X, FINGER_PAD_HALF_Z = 0.01, 0.012  # the fingertip pads, TCP frame (x across, z along the approach)
-OPENING_MARGIN_M = 0.02  # open this much wider than the material between the pads
-
-
-def pregrasp_width(points_G: np.ndarray) -> float:
-    """How far to open for a grasp (m): the material between the pads (points in the TCP frame, y the
-    finger line) plus a margin, so the fingers do not land on material beside it; fully open when unsure."""
-    between = points_G[(np.abs(points_G[:, 0]) <= FINGER_PAD_HALF_X) & (np.abs(points_G[:, 2]) <= FINGER_PAD_HALF_Z)
-                       & (np.abs(points_G[:, 1]) < panda.GRIPPER_WIDTH_MAX / 2)]
-    if len(between) == 0:
-        return panda.GRIPPER_WIDTH_MAX
-    return float(min(panda.GRIPPER_WIDTH_MAX, 2 * np.max(np.abs(between[:, 1])) + OPENING_MARGIN_M))
-
-
 def log_grasps(ctx, path: str, grasps: list[GraspPose], colour: tuple[int, int, int], length: float = 0.05) -> None:
     """Draw grasps as approach arrows (ending at the TCP) and x-axis ticks."""
     if not grasps:
@@ -225,6 +212,11 @@ class PickSkill(Skill):
     def run(self) -> Run:
         ctx, p = self.ctx, self.params
         grasped: dict[str, GraspPose] = ctx.blackboard.setdefault(GRASPED_KEY, {})
+        for arm in list(grasped):  # a held piece can slip out while the other arm retries
+            if (why := self._gap_problem(arm, "holding it through a retry")) is not None:
+                ctx.log(f"pick: {why}; picking it again", "WARN")
+                del grasped[arm]
+                ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
         active = [arm for arm in ctx.arms if arm not in grasped]
         if not active:
             return Result.ok("both pieces already held")

@@ -21,10 +21,9 @@ from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
-from skills.pick import pregrasp_width
+from skills.hand import PAD_HALF_X, PAD_HALF_Z, holds_without_pivot, pregrasp_width
 
 # The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
-PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012
 FINGER_THICK, FINGER_LEN = 0.02, 0.05
 PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
 MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
@@ -36,7 +35,8 @@ MIN_CANDIDATE_SPACING_M = 0.01
 def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_z: float) -> float | None:
     """How well a grasp at TCP pose X_WG straddles observed material (higher: narrower and better centred,
     a wall pinched across rather than a curved rim along its chord), or None if
-    it cannot: fewer than 3 of the part's points between the pads or a span wider than `MAX_SPAN_M`; an
+    it cannot: fewer than 3 of the part's points between the pads, a span wider than `MAX_SPAN_M`, or
+    material under the pads along one line only (skills/hand.py: the piece would pivot about it); an
     obstacle point in the column the open fingers sweep on the way in, or under the palm; fingertips
     below the part's lowest point (the table)."""
     R, t = X_WG[:3, :3], X_WG[:3, 3]
@@ -46,7 +46,7 @@ def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_
     if pads.sum() < MIN_PAD_POINTS:
         return None
     lo, hi = own[pads, 1].min(), own[pads, 1].max()
-    if hi - lo > MAX_SPAN_M:
+    if hi - lo > MAX_SPAN_M or not holds_without_pivot(own[pads]):
         return None
     open_half = pregrasp_width(own[pads]) / 2
     p = (obstacles - t) @ R
@@ -70,6 +70,8 @@ class HeuristicParams(BaseModel):
     max_approach_up: float = Field(0.0, ge=-1, le=1, description="largest allowed z of the approach axis "
                                    "(0: horizontal at most, never from below)")
     grasp_depth_m: float = Field(0.01, ge=0, le=0.05, description="TCP this far past the contact point")
+    deeper_m: tuple[float, ...] = Field((0.006, 0.012), description="finger-fit tries these extra depths when "
+                                        "the pads find too little material at grasp_depth_m")
     min_clearance_m: float = Field(0.01, ge=0, description="grasp points at least this high above the part's "
                                    "lowest observed point (the fingers must not hit the table)")
     n_candidates: int = Field(12, ge=1, le=36, description="grasp candidates per arm: fitting points (one per "
@@ -131,10 +133,10 @@ class HeuristicPolicy(Policy):
         raise PlanningError(f"part {part!r}: {p.tries} sampled approach axes all pointed up from below")
 
     def _turns(self, part: str, contact: np.ndarray, approach: np.ndarray, x_axis: np.ndarray,
-               count: int) -> list[GraspPose]:
+               count: int, extra_depth: float = 0.0) -> list[GraspPose]:
         """`count` turns of the x-axis about the approach, `candidate_step_deg` apart."""
         p = self.params
-        position = contact + p.grasp_depth_m * approach
+        position = contact + (p.grasp_depth_m + extra_depth) * approach
         out = []
         for k in range(count):
             x_k = rotation_about(approach, np.radians(k * p.candidate_step_deg)) @ x_axis
@@ -167,8 +169,11 @@ class HeuristicPolicy(Policy):
             index, approach = self._sample_approach(part, cloud, eligible, rng)
             contact = np.asarray(cloud.points[index], dtype=np.float64)
             x_axis = _random_perpendicular(approach, rng)
-            turns = [replace(g, score=s) for g in self._turns(part, contact, approach, x_axis, step)
-                     if (s := finger_fit(g.X_WG, cloud.points, obstacles, floor)) is not None]
+            for extra in (0.0, *p.deeper_m):
+                turns = [replace(g, score=s) for g in self._turns(part, contact, approach, x_axis, step, extra)
+                         if (s := finger_fit(g.X_WG, cloud.points, obstacles, floor)) is not None]
+                if turns:
+                    break
             if turns and all(np.linalg.norm(contact - g.contact_point) > MIN_CANDIDATE_SPACING_M for g in fitting):
                 fitting.append(max(turns, key=lambda g: g.score))
         return fitting or first

@@ -4,7 +4,7 @@ aid: when the oracle fails, the fault is in execution (IK, control, friction), n
 
 Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
 approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
-material between the pads, pressed squarely (surface normals along the finger line where the pads
+material between the pads and under pad points that span an area (skills/hand.py), pressed squarely (surface normals along the finger line where the pads
 land: on a slanted face the closing fingers turn the piece by tens of degrees), nothing where the open
 fingers or the palm would be, fingertips above the table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
 hand (fingers, palm, wrist) must stay on its piece's side of the plane between the pieces, or the two
@@ -23,9 +23,8 @@ from perception.observation import Observation
 from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
-from skills.pick import pregrasp_width
+from skills.hand import PAD_HALF_X, PAD_HALF_Z, holds_without_pivot, pregrasp_width
 
-PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012
 FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
 PALM_HALF_X, PALM_HALF_Y = 0.035, 0.11
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
@@ -141,7 +140,7 @@ class OraclePolicy(Policy):
                 if behind < self.params.min_behind and not relaxed:
                     continue
                 x0 = unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
-                for depth in (0.008, 0.018):
+                for depth in (0.008, 0.014, 0.02):
                     for angle in np.radians(np.arange(0, 180, 30)):
                         x = rotation_about(approach, angle) @ x0
                         X = np.eye(4)
@@ -200,6 +199,8 @@ class OraclePolicy(Policy):
         span_lo, span_hi = y[pads].min(), y[pads].max()
         if not MIN_SPAN_M <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
             return None
+        if not holds_without_pivot(p[pads]):
+            return None  # material under one line of pad points: the piece would pivot about it
         squeeze = self._squeeze(y[pads], np.abs(normals_w[pads] @ R[:, 1]), span_lo, span_hi)
         if squeeze < self.params.min_squeeze and seam is not None:
             return None  # the closing fingers would turn the piece on a slanted surface

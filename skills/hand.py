@@ -1,0 +1,64 @@
+"""The Panda hand as the grasp planners see it, in the TCP frame (z the approach, y the line the fingers
+close along, x across the pads): where the fingertip pads press, how wide `pick` opens for a grasp,
+and whether the material between the pads supports the pads well enough that the piece cannot pivot.
+
+A friction grasp holds a piece against turning only through the spread of its contact points: material
+under one pad point (a corner of a thin edge) or under one row of pad points (a rim grasped 8 mm deep)
+leaves a line about which the piece swings freely under its own weight and the carry's accelerations
+(measured in the sim: 50 deg swings, then the piece falls out). `pad_support` finds the pad points
+that press material; `holds_without_pivot` asks that they span an area."""
+from __future__ import annotations
+
+import numpy as np
+
+from hw.panda import limits as panda
+from hw.panda.model import PAD_SPHERES_XZ, TCP_OFFSET_M
+
+FINGER_JOINT_Z_M = 0.0584  # the finger joints' origin on the hand's z axis (the Panda URDF)
+# The pad points in the TCP frame: (x, z) of each fingertip sphere (the same on both fingers).
+PAD_POINTS_XZ = tuple((x, z + FINGER_JOINT_Z_M - TCP_OFFSET_M) for x, z in PAD_SPHERES_XZ)
+PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012  # the pad area, TCP frame
+PAD_REACH_M = 0.004  # material this close (in x and z) to a pad point carries it
+PAD_TOLERANCE_M = 0.0015  # ... if it is this close to the outermost material on the finger's side
+OPENING_MARGIN_M = 0.02  # open this much wider than the material between the pads
+
+
+def between_pads(points_G: np.ndarray) -> np.ndarray:
+    """(N,) bool: points (TCP frame) in the pad area, between the open fingers."""
+    return (np.abs(points_G[:, 0]) <= PAD_HALF_X) & (np.abs(points_G[:, 2]) <= PAD_HALF_Z) & \
+        (np.abs(points_G[:, 1]) < panda.GRIPPER_WIDTH_MAX / 2)
+
+
+def pregrasp_width(points_G: np.ndarray) -> float:
+    """How far to open for a grasp (m): the material between the pads (points in the TCP frame) plus a
+    margin, so the fingers do not land on material beside it; fully open when unsure."""
+    between = points_G[between_pads(points_G)]
+    if len(between) == 0:
+        return panda.GRIPPER_WIDTH_MAX
+    return float(min(panda.GRIPPER_WIDTH_MAX, 2 * np.max(np.abs(between[:, 1])) + OPENING_MARGIN_M))
+
+
+def pad_support(points_G: np.ndarray, tolerance: float = PAD_TOLERANCE_M) -> tuple[set, set]:
+    """Per finger (the +y one, the -y one), the pad points (x, z) it presses material with: the finger
+    stops at the outermost material between the pads on its side, so a pad point carries only material
+    within `tolerance` of that, within `PAD_REACH_M` of it in x and z (a slanted face touches at its
+    widest line only)."""
+    inside = points_G[between_pads(points_G)]
+    if len(inside) == 0:
+        return set(), set()
+    out = []
+    for side in (1.0, -1.0):
+        y = side * inside[:, 1]
+        touching = inside[y >= y.max() - tolerance]
+        out.append({(x, z) for x, z in PAD_POINTS_XZ
+                    if np.any((np.abs(touching[:, 0] - x) <= PAD_REACH_M) & (np.abs(touching[:, 2] - z) <= PAD_REACH_M))})
+    return out[0], out[1]
+
+
+def holds_without_pivot(points_G: np.ndarray) -> bool:
+    """Whether both fingers press material and the pad points pressing it span an area: no line through
+    all of them for the piece to pivot about."""
+    plus, minus = pad_support(points_G)
+    union = np.array(sorted(plus | minus)).reshape(-1, 2)
+    return bool(plus) and bool(minus) and len(union) >= 3 and \
+        np.linalg.matrix_rank(union - union.mean(axis=0), tol=1e-4) == 2
