@@ -62,3 +62,43 @@ def holds_without_pivot(points_G: np.ndarray) -> bool:
     union = np.array(sorted(plus | minus)).reshape(-1, 2)
     return bool(plus) and bool(minus) and len(union) >= 3 and \
         np.linalg.matrix_rank(union - union.mean(axis=0), tol=1e-4) == 2
+
+
+# The hand as three boxes in the TCP frame, fingers open: (centre, half extents).
+FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
+PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
+WRIST_HALF, WRIST_END = 0.045, 0.21  # behind the palm, up to link 7's flange
+HAND_BOXES = (
+    (np.array([0.0, 0.0, (PAD_HALF_Z - FINGER_LEN) / 2]),
+     np.array([PAD_HALF_X, FINGER_OPEN_HALF + FINGER_THICK, (PAD_HALF_Z + FINGER_LEN) / 2])),
+    (np.array([0.0, 0.0, -FINGER_LEN - PALM_DEPTH / 2]), np.array([PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH / 2])),
+    (np.array([0.0, 0.0, -(FINGER_LEN + PALM_DEPTH + WRIST_END) / 2]),
+     np.array([WRIST_HALF, WRIST_HALF, (WRIST_END - FINGER_LEN - PALM_DEPTH) / 2])),
+)
+HAND_CORNERS = np.array([c + h * np.array([sx, sy, sz]) for c, h in HAND_BOXES
+                         for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def _boxes_overlap(Ra: np.ndarray, ca: np.ndarray, ha: np.ndarray, Rb: np.ndarray, cb: np.ndarray,
+                   hb: np.ndarray) -> bool:
+    """Separating-axis test for two oriented boxes (rotations, centres, half extents; one frame)."""
+    axes = [*Ra.T, *Rb.T] + [np.cross(a, b) for a in Ra.T for b in Rb.T]
+    d = cb - ca
+    for axis in axes:
+        n = np.linalg.norm(axis)
+        if n < 1e-9:
+            continue
+        axis = axis / n
+        if abs(d @ axis) > np.abs(Ra.T @ axis) @ ha + np.abs(Rb.T @ axis) @ hb:
+            return False
+    return True
+
+
+def hands_collide(X_a: np.ndarray, X_b: np.ndarray, margin: float = 0.0) -> bool:
+    """Whether two open hands at TCP poses X_a, X_b (one frame) overlap, boxes grown by `margin`."""
+    for ca, ha in HAND_BOXES:
+        for cb, hb in HAND_BOXES:
+            if _boxes_overlap(X_a[:3, :3], X_a[:3, :3] @ ca + X_a[:3, 3], ha + margin,
+                              X_b[:3, :3], X_b[:3, :3] @ cb + X_b[:3, 3], hb + margin):
+                return True
+    return False

@@ -41,6 +41,7 @@ PARTS_KEY = "parts"  # blackboard: arm -> the piece name it handles
 OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made from
 TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
 IMAGINARY_POINTS = 2048
+IMAGINARY_NORMALS_KEY = "imaginary_normals"  # blackboard: part -> (N, 3) outward normals of the imaginary shape
 
 
 def inverse(X: np.ndarray) -> np.ndarray:
@@ -56,14 +57,14 @@ def translated(X: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return out
 
 
-def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> dict[str, np.ndarray]:
+def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """The imaginary assembled shape S: each piece's surface points in the unbroken object's frame (the
-    runtime knows the object it is asked to assemble; the camera does not)."""
+    runtime knows the object it is asked to assemble; the camera does not), and their outward normals."""
     rng = np.random.default_rng(seed)
-    shape = {}
+    points, normals = {}, {}
     for piece in asset.pieces:
-        shape[piece.name] = sample_surface(piece.mesh(), n, rng)[0]
-    return shape
+        points[piece.name], normals[piece.name] = sample_surface(piece.mesh(), n, rng)
+    return points, normals
 
 
 def observe_parts(ctx) -> Observation:
@@ -84,7 +85,7 @@ def observe_parts(ctx) -> Observation:
     if missing:
         raise PlanningError(f"the camera does not see piece(s) {missing} (sees {sorted(obs.parts)})")
     if "imaginary" not in ctx.blackboard:
-        ctx.blackboard["imaginary"] = imaginary_shape(asset, seed=ctx.cfg.seed)
+        ctx.blackboard["imaginary"], ctx.blackboard[IMAGINARY_NORMALS_KEY] = imaginary_shape(asset, seed=ctx.cfg.seed)
     return replace(obs, parts={n: obs.parts[n] for n in names}, imaginary=ctx.blackboard["imaginary"])
 
 

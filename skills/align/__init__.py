@@ -26,10 +26,10 @@ import numpy as np
 import rerun as rr
 from pydantic import Field
 
-from skills.align.in_hand import register
+from skills.align.in_hand import Model, register
 from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
-from skills.pick import (GRASPED_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
+from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
                          move_or_block, observe_parts, solve_ik_within_limits, translated)
 from skills.plan import AssemblyPlan
 from skills.policy import PlanningError
@@ -207,18 +207,20 @@ class HeuristicAlign(AlignSkill):
             ctx.log(f"align: in-hand pose from the hand motion alone ({exc})", "WARN")
             now = None
         out = {}
+        normals = bb.get(IMAGINARY_NORMALS_KEY, {})
         for arm, part in parts.items():
-            model = np.asarray(imaginary[part], dtype=float)
+            model = Model(imaginary[part], normals.get(part))
             if part not in on_table:
-                seen = first.parts[part].points
-                on_table[part], _ = register(seen[:: max(1, len(seen) // 512)], model, starts=REGISTRATION_STARTS,
-                                             seed=ctx.cfg.seed)
+                seen = first.parts[part]
+                step = max(1, len(seen.points) // 512)
+                on_table[part], _ = register(seen.points[::step], model, starts=REGISTRATION_STARTS, seed=ctx.cfg.seed,
+                                             observed_normals=seen.normals[::step])
             tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
             guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
             if now is None:
                 out[arm] = inverse(tcp_grasp) @ on_table[part]
                 continue
-            X_WP, rms = register(now.parts[part].points, model, guess)
+            X_WP, rms = register(now.parts[part].points, model, guess, observed_normals=now.parts[part].normals)
             if rms > p.max_icp_rms_m:
                 raise PlanningError(f"{part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm "
                                     f"> max_icp_rms_m {p.max_icp_rms_m * 1000:.1f} mm")

@@ -1,6 +1,7 @@
 """The pose of a piece in the hand, measured (paper eq. 2 needs only this): register the piece's model
 points (its part of the imaginary shape) to what the camera sees of it, by point-to-point ICP from the
-observed (partial) cloud onto the complete model, so the unseen side costs nothing."""
+observed (partial) cloud onto the complete model, so the unseen side costs nothing; with normals, only
+onto model points facing the same way as the observed surface."""
 from __future__ import annotations
 
 import numpy as np
@@ -19,18 +20,44 @@ def _kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     return X
 
 
-def icp(observed: np.ndarray, model: np.ndarray, X_init: np.ndarray, iterations: int = 30,
-        trim: float = 0.9, tree: cKDTree | None = None) -> tuple[np.ndarray, float]:
+NORMAL_WEIGHT_M = 0.01  # with normals: a correspondence costs this much per unit of normal difference
+
+
+class Model:
+    """A piece's model points (its part of the imaginary shape) and, optionally, their outward normals,
+    with the search tree ICP matches against."""
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray | None = None) -> None:
+        self.points = np.asarray(points, dtype=float)
+        self.normals = None if normals is None else np.asarray(normals, dtype=float)
+        self.tree = cKDTree(self.points)
+        self.oriented_tree = None if self.normals is None else \
+            cKDTree(np.hstack([self.points, NORMAL_WEIGHT_M * self.normals]))
+
+    def match(self, points: np.ndarray, normals: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """(positional distance, index of the matched model point) per query point (model frame)."""
+        if self.oriented_tree is None or normals is None:
+            return self.tree.query(points)
+        _, index = self.oriented_tree.query(np.hstack([points, NORMAL_WEIGHT_M * normals]))
+        return np.linalg.norm(points - self.points[index], axis=1), index
+
+
+def icp(observed: np.ndarray, model: Model, X_init: np.ndarray, iterations: int = 100, trim: float = 1.0,
+        observed_normals: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Refine X (model frame -> world) so that the observed points lie on the model. Returns X and the
-    RMS distance of the best `trim` fraction of observed points to the model."""
-    tree = tree or cKDTree(model)
+    RMS distance of the best `trim` fraction of observed points to the model. With normals on both sides
+    (observed ones face the camera; a visible surface's outward normal does too), a point matches model
+    points that face the same way: the outside of a shell does not slide onto its inside. No trimming by
+    default: the farthest points are the fracture edges, the only thing that pins a shell's turn about
+    its own axis (trimmed at 0.9, an 8 deg error grew to 10 deg; untrimmed it fell to 1.4)."""
     X_inv = np.linalg.inv(X_init)  # world -> model
     rms = np.inf
     for _ in range(iterations):
         in_model = observed @ X_inv[:3, :3].T + X_inv[:3, 3]
-        dist, index = tree.query(in_model)
+        normals = None if observed_normals is None else observed_normals @ X_inv[:3, :3].T
+        dist, index = model.match(in_model, normals)
         keep = dist <= np.quantile(dist, trim)
-        step = _kabsch(in_model[keep], model[index[keep]])
+        step = _kabsch(in_model[keep], model.points[index[keep]])
         X_inv = step @ X_inv
         new_rms = float(np.sqrt(np.mean(dist[keep] ** 2)))
         if abs(rms - new_rms) < 1e-6:
@@ -40,20 +67,19 @@ def icp(observed: np.ndarray, model: np.ndarray, X_init: np.ndarray, iterations:
     return np.linalg.inv(X_inv), rms
 
 
-def register(observed: np.ndarray, model: np.ndarray, X_guess: np.ndarray | None = None,
-             starts: int = 24, seed: int = 0) -> tuple[np.ndarray, float]:
+def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = None, starts: int = 24,
+             seed: int = 0, observed_normals: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """The model's pose in the world. With a guess: ICP from it. Without: ICP from `starts` rotations
     (centroids matched), the best residual wins."""
-    tree = cKDTree(model)
     if X_guess is not None:
-        return icp(observed, model, X_guess, tree=tree)
+        return icp(observed, model, X_guess, observed_normals=observed_normals)
     rotations = Rotation.random(starts, random_state=seed).as_matrix()
     best = (np.eye(4), np.inf)
     for R in rotations:
         X = np.eye(4)
         X[:3, :3] = R
-        X[:3, 3] = observed.mean(axis=0) - R @ model.mean(axis=0)
-        X, rms = icp(observed, model, X, iterations=15, tree=tree)
+        X[:3, 3] = observed.mean(axis=0) - R @ model.points.mean(axis=0)
+        X, rms = icp(observed, model, X, iterations=15, observed_normals=observed_normals)
         if rms < best[1]:
             best = (X, rms)
-    return icp(observed, model, best[0], tree=tree)
+    return icp(observed, model, best[0], observed_normals=observed_normals)

@@ -23,17 +23,10 @@ from perception.observation import Observation
 from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
-from skills.hand import PAD_HALF_X, PAD_HALF_Z, holds_without_pivot, pregrasp_width
+from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH,
+                         PALM_HALF_X, PALM_HALF_Y, hands_collide, holds_without_pivot, pregrasp_width)
 
-FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
-PALM_HALF_X, PALM_HALF_Y = 0.035, 0.11
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
-PALM_DEPTH, WRIST_HALF, WRIST_END = 0.08, 0.045, 0.21  # the hand behind the fingers, then link 7's flange
-# The corners of the hand's boxes (fingers open, palm, wrist) in the TCP frame.
-HAND_CORNERS = np.array([[sx * hx, sy * hy, z] for hx, hy, zs in (
-    (PAD_HALF_X, FINGER_OPEN_HALF + FINGER_THICK, (PAD_HALF_Z, -FINGER_LEN)),
-    (PALM_HALF_X, PALM_HALF_Y, (-FINGER_LEN, -FINGER_LEN - PALM_DEPTH)),
-    (WRIST_HALF, WRIST_HALF, (-FINGER_LEN - PALM_DEPTH, -WRIST_END))) for z in zs for sx in (-1, 1) for sy in (-1, 1)])
 
 
 class OracleParams(BaseModel):
@@ -45,7 +38,7 @@ class OracleParams(BaseModel):
     table_clearance_m: float = Field(0.004, ge=0.0)
     min_behind: float = Field(0.0, ge=-1.0, le=1.0, description="least cosine between the approach at the "
                               "alignment pose and the piece's assembly motion")
-    seam_margin_m: float = Field(0.005, ge=-0.05, le=0.05, description="how far the hand may reach past the "
+    seam_margin_m: float = Field(-0.005, ge=-0.05, le=0.05, description="how far the hand may reach past the "
                                  "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
     min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
@@ -109,6 +102,7 @@ class OraclePolicy(Policy):
         candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, sign * d_world,
                                                  surfaces[other], rng)
                       for arm, name, other, sign in zip(arms, names, names[::-1], (1.0, -1.0))}
+        candidates = self._pair(candidates, arms, {arm: poses[n] for arm, n in zip(arms, names)})
         return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
                             disassembly_dir=d_world, alignment=alignment,
                             candidates=candidates, source=self.name)
@@ -162,6 +156,25 @@ class OraclePolicy(Policy):
             chosen = self._spread(self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng,
                                                         relaxed=True), chosen)
         return chosen
+
+    def _pair(self, candidates: dict[str, list[GraspPose]], arms: tuple[str, str],
+              pieces: dict[str, np.ndarray]) -> dict[str, list[GraspPose]]:
+        """Reorder the candidates so the first of each arm's list go together: once assembled, the two
+        hands must not overlap (their relative pose is fixed by the grasps alone, so no alignment pose can
+        cure a clash). The first arm's best grasp with a compatible partner leads; the second arm's grasps
+        that clear it come first, in score order."""
+        in_object = {arm: [np.linalg.inv(pieces[arm]) @ g.X_WG for g in candidates[arm]] for arm in arms}
+        first, second = arms
+        clear = [[not hands_collide(a, b, self.params.hand_clearance_m) for b in in_object[second]]
+                 for a in in_object[first]]
+        lead = next((i for i, row in enumerate(clear) if any(row)), None)
+        if lead is None:
+            return candidates
+        order = [i for i in range(len(clear)) if i != lead]
+        ranked_first = [candidates[first][lead]] + [candidates[first][i] for i in order]
+        ranked_second = [g for g, ok in zip(candidates[second], clear[lead]) if ok] + \
+            [g for g, ok in zip(candidates[second], clear[lead]) if not ok]
+        return {first: ranked_first, second: ranked_second}
 
     def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose]) -> list[GraspPose]:
         """`chosen` extended by the `ranked` grasps, no two within 1 cm and 20 deg, up to n_candidates."""

@@ -1,0 +1,56 @@
+"""The in-hand / on-table registration (skills/align/in_hand.py): a partial view of a shell-shaped piece
+registers back onto its model within millimetres, from random starts, when normals are used."""
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from skills.align.in_hand import Model, register
+from skills.geometry import pose_error, sample_surface
+
+
+def _mug_shard() -> trimesh.Trimesh:
+    ring = trimesh.creation.annulus(r_min=0.036, r_max=0.04, height=0.09, sections=48)
+    cut = trimesh.creation.box(extents=[0.1, 0.2, 0.2], transform=trimesh.transformations.translation_matrix([-0.05, 0, 0]))
+    # a slanted top (as a fracture leaves it) so that no rotation maps the piece onto itself
+    slant = trimesh.creation.box(extents=[0.3, 0.3, 0.1])
+    slant.apply_transform(trimesh.transformations.rotation_matrix(np.radians(25), [0, 1, 0]))
+    slant.apply_translation([0, 0, 0.075])
+    return trimesh.boolean.difference([ring, cut, slant], engine="manifold")
+
+
+def _seen_from(mesh: trimesh.Trimesh, X_WP: np.ndarray, camera: np.ndarray, rng) -> tuple[np.ndarray, np.ndarray]:
+    """The surface points (world) a camera at `camera` sees of the piece at X_WP, normals towards it:
+    front-facing and the first surface along the camera ray."""
+    points, normals = sample_surface(mesh, 6000, rng)  # model frame
+    eye = np.linalg.inv(X_WP)[:3, :3] @ camera + np.linalg.inv(X_WP)[:3, 3]
+    facing = np.einsum("ij,ij->i", normals, eye - points) > 0
+    points, normals = points[facing], normals[facing]
+    hit, ray, _ = mesh.ray.intersects_location(np.repeat([eye], len(points), axis=0), points - eye,
+                                               multiple_hits=False)
+    first = np.zeros(len(points), dtype=bool)
+    first[ray] = np.linalg.norm(hit - points[ray], axis=1) < 1e-4
+    points, normals = points[first], normals[first]
+    return points @ X_WP[:3, :3].T + X_WP[:3, 3], normals @ X_WP[:3, :3].T
+
+
+def test_a_partial_view_of_a_shell_registers_within_millimetres():
+    rng = np.random.default_rng(0)
+    mesh = _mug_shard()
+    X_WP = np.eye(4)
+    X_WP[:3, :3] = Rotation.from_euler("xyz", [10, -20, 130], degrees=True).as_matrix()
+    X_WP[:3, 3] = [0.1, -0.2, 0.05]
+    seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    assert len(seen) > 500
+    model_points, model_normals = sample_surface(mesh, 2048, rng)
+    X, rms = register(seen[::4], Model(model_points, model_normals), starts=64, seed=0,
+                      observed_normals=seen_normals[::4])
+    dp, dq = pose_error(X, X_WP)
+    assert rms < 0.002
+    assert dp < 0.004 and dq < 4.0, (dp, dq)
+    # refined from a guess a few millimetres / degrees off, it comes back too
+    guess = X_WP.copy()
+    guess[:3, :3] = Rotation.from_euler("z", 8, degrees=True).as_matrix() @ guess[:3, :3]
+    guess[:3, 3] += [0.005, -0.004, 0.003]
+    X, _ = register(seen, Model(model_points, model_normals), guess, observed_normals=seen_normals)
+    dp, dq = pose_error(X, X_WP)
+    assert dp < 0.003 and dq < 3.0, (dp, dq)
