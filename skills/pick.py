@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
 from skills.geometry import sample_surface
-from skills.hand import pregrasp_width
+from skills.hand import hands_collide, pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.plan import AssemblyPlan, GraspPose
@@ -41,6 +41,7 @@ PARTS_KEY = "parts"  # blackboard: arm -> the piece name it handles
 OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made from
 TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
 IMAGINARY_POINTS = 2048
+HAND_CLEARANCE_M = 0.005  # the oracle keeps the hands this far apart once the pieces are assembled
 IMAGINARY_NORMALS_KEY = "imaginary_normals"  # blackboard: part -> (N, 3) outward normals of the imaginary shape
 
 
@@ -178,23 +179,61 @@ class PickSkill(Skill):
             self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
         return bb[PLAN_KEY]
 
-    def _choose(self, arm: str, plan: AssemblyPlan) -> tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray] | str:
-        """The next untried candidate with IK solutions for its hover, pre-grasp and grasp poses."""
-        ctx, p = self.ctx, self.params
-        tried = ctx.blackboard.setdefault(TRIED_KEY, {}).setdefault(arm, [])
-        options = plan.candidates.get(arm) or [plan.grasps[arm]]
-        for index, planned in enumerate(options):
-            if index in tried:
-                continue
-            tried.append(index)
-            for grasp in (planned, _flipped(planned)):  # the hand is symmetric: x and -x grasp alike
-                pre = translated(grasp.X_WG, -p.pregrasp_m * grasp.approach)
-                q_pre = solve_ik_within_limits(ctx, arm, pre)
-                q_grasp = None if q_pre is None else solve_ik_within_limits(ctx, arm, grasp.X_WG, q_pre)
-                if q_grasp is None:
+    def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
+        """Whether `grasp` leaves room, once the pieces are assembled, for the other hands (`partners`:
+        arm -> its TCP pose, planned or held). Only an implementation that knows where the pieces lie can
+        tell (the oracle); the others accept every grasp."""
+        return True
+
+    def _choose(self, active: list[str], plan: AssemblyPlan, held: dict[str, np.ndarray]
+                ) -> dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] | str:
+        """For each active arm, the next untried candidate with IK solutions for its hover, pre-grasp
+        and grasp poses, such that all hands (these and the `held` ones: arm -> TCP pose) clear each
+        other once assembled; if no such set exists, the next reachable candidate of each arm."""
+        ctx = self.ctx
+        tried = {arm: ctx.blackboard.setdefault(TRIED_KEY, {}).setdefault(arm, []) for arm in active}
+        options = {arm: [(i, g) for i, planned in enumerate(plan.candidates.get(arm) or [plan.grasps[arm]])
+                         if i not in tried[arm] for g in (planned, _flipped(planned))]  # x and -x grasp alike
+                   for arm in active}
+        reach: dict[tuple[str, int], tuple | None] = {}
+
+        def reachable(arm: str, k: int):
+            if (arm, k) not in reach:
+                reach[(arm, k)] = self._reach(arm, options[arm][k][1])
+            return reach[(arm, k)]
+
+        def pick(arms: list[str], partners: dict[str, np.ndarray], must_clear: bool) -> dict | None:
+            if not arms:
+                return {}
+            arm, rest = arms[0], arms[1:]
+            for k, (_, grasp) in enumerate(options[arm]):
+                if must_clear and not self.clears(arm, grasp, partners):
                     continue
-                return grasp, q_pre, q_grasp, self._hover(arm, pre, q_pre)
-        return f"{arm}: no reachable grasp candidate left ({len(options)} tried)"
+                if (qs := reachable(arm, k)) is None:
+                    continue
+                others = pick(rest, {**partners, arm: grasp.X_WG}, must_clear)
+                if others is not None:
+                    return {arm: (k, grasp, *qs), **others}
+            return None
+
+        found = pick(list(active), dict(held), True) or pick(list(active), dict(held), False)
+        for arm in active:  # tried: the chosen candidate, and those reachable neither way
+            chosen_k = found[arm][0] if found else None
+            for index in dict.fromkeys(i for i, _ in options[arm]):
+                ks = [k for k, (i, _) in enumerate(options[arm]) if i == index]
+                if chosen_k in ks or all(reach.get((arm, k), 0) is None for k in ks):
+                    tried[arm].append(index)
+        if found is None:
+            empty = [arm for arm in active if not any(reachable(arm, k) for k in range(len(options[arm])))]
+            return f"{', '.join(empty) or active[0]}: no reachable grasp candidate left"
+        return {arm: (grasp, *qs) for arm, (_, grasp, *qs) in found.items()}
+
+    def _reach(self, arm: str, grasp: GraspPose) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(q_pre, q_grasp, q_hover) if the arm reaches the grasp's pre-grasp and grasp poses."""
+        pre = translated(grasp.X_WG, -self.params.pregrasp_m * grasp.approach)
+        q_pre = solve_ik_within_limits(self.ctx, arm, pre)
+        q_grasp = None if q_pre is None else solve_ik_within_limits(self.ctx, arm, grasp.X_WG, q_pre)
+        return None if q_grasp is None else (q_pre, q_grasp, self._hover(arm, pre, q_pre))
 
     def _hover(self, arm: str, pre: np.ndarray, q_pre: np.ndarray) -> np.ndarray:
         """The via point above the pre-grasp (so the hand comes down onto the piece, not across the table):
@@ -227,12 +266,9 @@ class PickSkill(Skill):
             plan = self._plan(before)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
-        chosen: dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] = {}
-        for arm in active:
-            choice = self._choose(arm, plan)
-            if isinstance(choice, str):
-                return Result.fail(choice)
-            chosen[arm] = choice
+        chosen = self._choose(active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped})
+        if isinstance(chosen, str):
+            return Result.fail(chosen)
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
             f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
@@ -366,3 +402,12 @@ class OraclePick(PickSkill):
             raise PlanningError("the oracle needs the simulator's ground truth and the scene's asset")
         bases = {arm.name: np.asarray(arm.base.xyz, dtype=float) for arm in self.ctx.cfg.arms}
         return OraclePolicy(self.ctx.truth, self.ctx.blackboard["asset"], self.ctx.cfg.scene.table.top_z, bases)
+
+    def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
+        """Both hands in the unbroken object's frame (each piece's frame is that frame, so this is where
+        they will be once assembled): their boxes must not overlap."""
+        poses = self.ctx.truth.object_poses()
+        parts = self.ctx.blackboard[PARTS_KEY]
+        mine = inverse(poses[grasp.part]) @ grasp.X_WG
+        return not any(hands_collide(mine, inverse(poses[parts[other]]) @ X_WG, HAND_CLEARANCE_M)
+                       for other, X_WG in partners.items())
