@@ -26,7 +26,7 @@ import numpy as np
 import rerun as rr
 from pydantic import Field
 
-from skills.align.in_hand import Model, register
+from skills.align.in_hand import Model, Plausibility, register
 from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
@@ -213,8 +213,10 @@ class HeuristicAlign(AlignSkill):
             if part not in on_table:
                 seen = first.parts[part]
                 step = max(1, len(seen.points) // 512)
+                lying = Plausibility(seen.points, ctx.cfg.scene.table.top_z,
+                                     np.asarray(ctx.cfg.scene.cameras[0].position, dtype=float))
                 on_table[part], _ = register(seen.points[::step], model, starts=REGISTRATION_STARTS, seed=ctx.cfg.seed,
-                                             observed_normals=seen.normals[::step])
+                                             observed_normals=seen.normals[::step], plausibility=lying)
             tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
             guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
             if now is None:

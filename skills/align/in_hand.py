@@ -67,19 +67,47 @@ def icp(observed: np.ndarray, model: Model, X_init: np.ndarray, iterations: int 
     return np.linalg.inv(X_inv), rms
 
 
+class Plausibility:
+    """What a pose must also explain, besides a small residual, when registering from scratch: the piece
+    lies on the table (no model point below `floor_z`), and the model surface a camera at `viewpoint`
+    would see is what it saw (front-facing model points far from every observed point count against
+    it). A shell's partial view fits its flipped pose almost as well; these two cues tell them apart."""
+
+    def __init__(self, observed: np.ndarray, floor_z: float | None = None, viewpoint: np.ndarray | None = None,
+                 unexplained_m: float = 0.006) -> None:
+        self.floor_z, self.viewpoint, self.unexplained_m = floor_z, viewpoint, unexplained_m
+        self.observed_tree = cKDTree(observed)
+
+    def penalty(self, X: np.ndarray, model: Model) -> float:
+        """Metres added to the residual: 5 cm per fraction of points below the floor, 1 cm per fraction of
+        the visible model surface left unexplained."""
+        points = model.points @ X[:3, :3].T + X[:3, 3]
+        out = 0.0
+        if self.floor_z is not None:
+            out += 0.05 * float(np.mean(points[:, 2] < self.floor_z - 0.003))
+        if self.viewpoint is not None and model.normals is not None:
+            facing = np.einsum("ij,ij->i", model.normals @ X[:3, :3].T, self.viewpoint - points) > 0
+            if facing.any():
+                dist, _ = self.observed_tree.query(points[facing])
+                out += 0.01 * float(np.mean(dist > self.unexplained_m))
+        return out
+
+
 def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = None, starts: int = 24,
-             seed: int = 0, observed_normals: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-    """The model's pose in the world. With a guess: ICP from it. Without: ICP from `starts` rotations
-    (centroids matched), the best residual wins."""
+             seed: int = 0, observed_normals: np.ndarray | None = None,
+             plausibility: Plausibility | None = None) -> tuple[np.ndarray, float]:
+    """The model's pose in the world and its residual. With a guess: ICP from it. Without: ICP from
+    `starts` rotations (centroids matched); the best residual (plus the `plausibility` penalty) wins."""
     if X_guess is not None:
         return icp(observed, model, X_guess, observed_normals=observed_normals)
     rotations = Rotation.random(starts, random_state=seed).as_matrix()
-    best = (np.eye(4), np.inf)
+    best, best_score = np.eye(4), np.inf
     for R in rotations:
         X = np.eye(4)
         X[:3, :3] = R
         X[:3, 3] = observed.mean(axis=0) - R @ model.points.mean(axis=0)
         X, rms = icp(observed, model, X, iterations=15, observed_normals=observed_normals)
-        if rms < best[1]:
-            best = (X, rms)
-    return icp(observed, model, best[0], observed_normals=observed_normals)
+        score = rms + (plausibility.penalty(X, model) if plausibility is not None else 0.0)
+        if score < best_score:
+            best, best_score = X, score
+    return icp(observed, model, best, observed_normals=observed_normals)

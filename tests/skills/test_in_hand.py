@@ -4,7 +4,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from skills.align.in_hand import Model, register
+from skills.align.in_hand import Model, Plausibility, register
 from skills.geometry import pose_error, sample_surface
 
 
@@ -54,3 +54,23 @@ def test_a_partial_view_of_a_shell_registers_within_millimetres():
     X, _ = register(seen, Model(model_points, model_normals), guess, observed_normals=seen_normals)
     dp, dq = pose_error(X, X_WP)
     assert dp < 0.003 and dq < 3.0, (dp, dq)
+
+
+def test_plausibility_prefers_the_pose_that_lies_on_the_table_and_explains_the_view():
+    rng = np.random.default_rng(1)
+    mesh = _mug_shard()
+    X_WP = np.eye(4)
+    X_WP[:3, :3] = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # lying on its side
+    X_WP[:3, 3] = [0.1, -0.2, -mesh.bounds[0, 1] + 0.001]  # lowest point just above the table
+    camera = np.array([0.55, 0.0, 0.75])
+    seen, _ = _seen_from(mesh, X_WP, camera, rng)
+    model_points, model_normals = sample_surface(mesh, 2048, rng)
+    model = Model(model_points, model_normals)
+    check = Plausibility(seen, floor_z=0.0, viewpoint=camera)
+    flipped = X_WP.copy()  # turned over about its own centre: half of it below the table, its inside up
+    centre = X_WP[:3, :3] @ mesh.centroid + X_WP[:3, 3]
+    turn = Rotation.from_euler("y", 180, degrees=True).as_matrix()
+    flipped[:3, :3] = turn @ X_WP[:3, :3]
+    flipped[:3, 3] = centre - turn @ (centre - X_WP[:3, 3]) - np.array([0.0, 0.0, 0.02])
+    assert check.penalty(X_WP, model) < 0.004  # what the shell hides of its own front counts a little
+    assert check.penalty(flipped, model) > check.penalty(X_WP, model) + 0.005
