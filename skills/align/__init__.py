@@ -223,9 +223,11 @@ class HeuristicAlign(AlignSkill):
                 out[arm] = inverse(tcp_grasp) @ on_table[part]
                 continue
             X_WP, rms = register(now.parts[part].points, model, guess, observed_normals=now.parts[part].normals)
-            if rms > p.max_icp_rms_m:
-                raise PlanningError(f"{part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm "
-                                    f"> max_icp_rms_m {p.max_icp_rms_m * 1000:.1f} mm")
+            if rms > p.max_icp_rms_m:  # the view does not fit (the hand hides too much): trust the grasp
+                ctx.log(f"align: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m "
+                        f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose from the hand motion alone", "WARN")
+                out[arm] = inverse(tcp_grasp) @ on_table[part]
+                continue
             out[arm] = inverse(ctx.tcp_pose(arm)) @ X_WP
         return out
 
