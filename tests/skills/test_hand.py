@@ -1,0 +1,48 @@
+"""The hand model the grasp planners share (skills/hand.py)."""
+import numpy as np
+
+from skills.hand import PAD_POINTS_XZ, hands_collide, holds_without_pivot, pad_support, pregrasp_width
+
+
+def _wall(top_z: float, thickness: float = 0.005, slant: float = 0.0) -> np.ndarray:
+    """A wall between the fingers (TCP frame: y the finger line, z the approach), its top edge at
+    TCP z = `top_z` (the material lies at z >= top_z: further along the approach); `slant`: how much
+    thicker it gets per metre along z."""
+    x, z = np.meshgrid(np.linspace(-0.02, 0.02, 41), np.linspace(top_z, 0.03, 60))
+    x, z = x.ravel(), z.ravel()
+    half = thickness / 2 + slant * (z - top_z)
+    return np.vstack([np.column_stack([x, s * half, z]) for s in (-1.0, 1.0)])
+
+
+def test_a_wall_deep_between_the_pads_is_held_without_pivot():
+    wall = _wall(top_z=-0.015)
+    plus, minus = pad_support(wall)
+    assert plus == minus == set(PAD_POINTS_XZ)
+    assert holds_without_pivot(wall)
+
+
+def test_a_rim_under_one_row_of_pad_points_would_pivot():
+    rim = _wall(top_z=0.002)  # only the row nearer the fingertips reaches the material
+    assert {z for _, z in pad_support(rim)[0]} == {max(z for _, z in PAD_POINTS_XZ)}
+    assert not holds_without_pivot(rim)
+
+
+def test_a_wedge_touches_at_its_widest_line_only():
+    wedge = _wall(top_z=-0.015, slant=0.3)  # 3 mm wider per cm: the fingers stop on its far end
+    assert not holds_without_pivot(wedge)
+
+
+def test_nothing_between_the_pads_opens_fully_and_holds_nothing():
+    far = np.array([[0.0, 0.0, 0.2]])
+    assert pregrasp_width(far) == 0.08
+    assert not holds_without_pivot(far)
+    assert pregrasp_width(_wall(-0.015, thickness=0.01)) == 0.01 + 0.02
+
+
+def test_hands_side_by_side_collide_and_clear_once_apart():
+    a, b = np.eye(4), np.eye(4)
+    b[0, 3] = 0.05  # 5 cm apart across the pads: palms (7 cm across) and wrists (9 cm) overlap
+    assert hands_collide(a, b)
+    b[0, 3] = 0.095
+    assert not hands_collide(a, b)
+    assert hands_collide(a, b, margin=0.006)
