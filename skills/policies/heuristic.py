@@ -21,11 +21,10 @@ from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
-from skills.hand import PAD_HALF_X, PAD_HALF_Z, holds_without_pivot, pregrasp_width
+from skills.hand import (FINGER_LEN, FINGER_THICK, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X, PALM_HALF_Y,
+                         holds_without_pivot, pregrasp_width)
 
 # The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
-FINGER_THICK, FINGER_LEN = 0.02, 0.05
-PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
 MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
 MIN_PAD_POINTS = 3
 FLOOR_CLEARANCE_M = 0.004  # fingertips at least this far above the part's lowest observed point
