@@ -20,3 +20,6 @@ class Observation:
     # The imaginary assembled shape: each part's complete points in their assembled relative pose,
     # expressed in an arbitrary frame (PAPER.md "imaginary assembled shape S").
     imaginary: dict[str, np.ndarray] = field(default_factory=dict)
+    # Where each part's imaginary-shape frame lies in the world (4x4), if registration placed it (the
+    # camera-based skills add it; skills/piece_poses.py): the complete piece, not just its seen side.
+    poses: dict[str, np.ndarray] = field(default_factory=dict)

@@ -31,6 +31,7 @@ from skills.geometry import sample_surface
 from skills.hand import hands_collide, pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
+from skills.piece_poses import TABLE_REGISTRATION_KEY, register_on_table
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
 
@@ -41,7 +42,7 @@ PARTS_KEY = "parts"  # blackboard: arm -> the piece name it handles
 OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made from
 TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
 IMAGINARY_POINTS = 2048
-HAND_CLEARANCE_M = 0.005  # the oracle keeps the hands this far apart once the pieces are assembled
+HAND_CLEARANCE_M = 0.005  # the hands stay this far apart once the pieces are assembled
 IMAGINARY_NORMALS_KEY = "imaginary_normals"  # blackboard: part -> (N, 3) outward normals of the imaginary shape
 
 
@@ -166,10 +167,17 @@ class PickSkill(Skill):
     def planner(self) -> Policy:
         raise NotImplementedError
 
-    # -- planning ------------------------------------------------------------------------------------
+    # -- planning ---------------------------------------------------------------------------------
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        """part -> where its model frame (the unbroken object's frame) lies in the world now, as this
+        implementation knows it (`obs`: the view to register, when planning); empty when it cannot
+        know (then every grasp counts as clearing the others)."""
+        return {}
+
     def _plan(self, obs: Observation) -> AssemblyPlan:
         bb = self.ctx.blackboard
         if PLAN_KEY not in bb:
+            obs = replace(obs, poses=self.piece_poses(obs))
             plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
             bb[PLAN_KEY] = plan
             bb[OBSERVATION_KEY] = obs
@@ -181,9 +189,15 @@ class PickSkill(Skill):
 
     def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
         """Whether `grasp` leaves room, once the pieces are assembled, for the other hands (`partners`:
-        arm -> its TCP pose, planned or held). Only an implementation that knows where the pieces lie can
-        tell (the oracle); the others accept every grasp."""
-        return True
+        arm -> its TCP pose, planned or held): both hands expressed in the unbroken object's frame (each
+        piece's frame is that frame, so this is where they will be once assembled) must not overlap."""
+        poses = self.piece_poses()
+        parts = self.ctx.blackboard[PARTS_KEY]
+        if grasp.part not in poses or any(parts[other] not in poses for other in partners):
+            return True
+        mine = inverse(poses[grasp.part]) @ grasp.X_WG
+        return not any(hands_collide(mine, inverse(poses[parts[other]]) @ X_WG, HAND_CLEARANCE_M)
+                       for other, X_WG in partners.items())
 
     def _choose(self, active: list[str], plan: AssemblyPlan, held: dict[str, np.ndarray]
                 ) -> dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] | str:
@@ -339,7 +353,7 @@ class PickSkill(Skill):
         moved = max(_displacement(seen, now, bb[PARTS_KEY][arm]) for arm in active)
         if moved > self.params.replan_moved_m:
             self.ctx.log(f"pick: a piece moved {moved * 1000:.0f} mm since the plan; planning again")
-            for key in (PLAN_KEY, TRIED_KEY, OBSERVATION_KEY):
+            for key in (PLAN_KEY, TRIED_KEY, OBSERVATION_KEY, TABLE_REGISTRATION_KEY):
                 bb.pop(key, None)
 
     def _settled_observation(self) -> Generator[None, None, Observation]:
@@ -382,8 +396,21 @@ class HeuristicPick(PickSkill):
     def planner(self) -> Policy:
         return self.ctx.policy("heuristic")
 
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        """The pieces registered on the table (skills/piece_poses.py); a held piece carried with its hand
+        since the fingers closed (a rigid grasp)."""
+        bb = self.ctx.blackboard
+        on_table = dict(bb.get(TABLE_REGISTRATION_KEY, {}))
+        if obs is not None:
+            on_table.update(register_on_table(self.ctx, obs, bb.get(IMAGINARY_NORMALS_KEY, {})))
+        parts, grasped, closed = bb.get(PARTS_KEY, {}), bb.get(GRASPED_KEY, {}), bb.get(TCP_AT_GRASP_KEY, {})
+        for arm in grasped:
+            if parts.get(arm) in on_table and arm in closed:
+                on_table[parts[arm]] = self.ctx.tcp_pose(arm) @ inverse(closed[arm]) @ on_table[parts[arm]]
+        return on_table
 
-class ServicePick(PickSkill):
+
+class ServicePick(HeuristicPick):
     """The plug-in point of a learned planner: the plan request goes to the inference service."""
 
     impl = "service"
@@ -403,11 +430,5 @@ class OraclePick(PickSkill):
         bases = {arm.name: np.asarray(arm.base.xyz, dtype=float) for arm in self.ctx.cfg.arms}
         return OraclePolicy(self.ctx.truth, self.ctx.blackboard["asset"], self.ctx.cfg.scene.table.top_z, bases)
 
-    def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
-        """Both hands in the unbroken object's frame (each piece's frame is that frame, so this is where
-        they will be once assembled): their boxes must not overlap."""
-        poses = self.ctx.truth.object_poses()
-        parts = self.ctx.blackboard[PARTS_KEY]
-        mine = inverse(poses[grasp.part]) @ grasp.X_WG
-        return not any(hands_collide(mine, inverse(poses[parts[other]]) @ X_WG, HAND_CLEARANCE_M)
-                       for other, X_WG in partners.items())
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        return self.ctx.truth.object_poses() if self.ctx.truth is not None else {}

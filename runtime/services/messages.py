@@ -129,6 +129,7 @@ def observation_body(obs: Observation) -> dict[str, Any]:
         "parts": {name: {"points": part.points, "normals": part.normals} for name, part in obs.parts.items()},
         "scene": obs.scene, "time": obs.time,
         "imaginary": dict(obs.imaginary),
+        "poses": dict(obs.poses),
     }
 
 
@@ -145,8 +146,11 @@ def observation_from_body(body: Any, path: str) -> Observation:
     imaginary_body = _record(body, "imaginary", path)
     imaginary = {name: _array(imaginary_body, name, f"{path}.imaginary" if path else "imaginary", kind="f",
                               shape=(None, 3)) for name in imaginary_body}
+    where = f"{path}.poses" if path else "poses"
+    poses_body = _record(body, "poses", path) if isinstance(body, dict) and "poses" in body else {}
+    poses = {name: _pose(poses_body, name, where) for name in poses_body}
     return Observation(parts=parts, scene=_array(body, "scene", path, kind="f", shape=(None, 3), allow_empty=True),
-                       time=_number(body, "time", path), imaginary=imaginary)
+                       time=_number(body, "time", path), imaginary=imaginary, poses=poses)
 
 
 def encode_observation(obs: Observation) -> bytes:

@@ -20,23 +20,23 @@ correction does not turn it again), up to `corrections` times. `assemble` starts
 measurement."""
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Annotated, ClassVar, Generator, Literal
 
 import numpy as np
 import rerun as rr
 from pydantic import Field
 
-from skills.align.in_hand import Model, Plausibility, register
+from perception.registration import Model, register
 from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
                          move_or_block, observe_parts, solve_ik_within_limits, translated)
+from skills.piece_poses import register_on_table
 from skills.plan import AssemblyPlan
 from skills.policy import PlanningError
 
 ALIGN_KEY = "alignment"  # blackboard: AlignmentState
-TABLE_REGISTRATION_KEY = "table_registration"
-REGISTRATION_STARTS = 64  # rotations tried when registering a piece on the table (many pieces look alike turned)  # blackboard: part -> X_W_model on the table
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
 SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
             (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
@@ -200,23 +200,16 @@ class HeuristicAlign(AlignSkill):
         imaginary = bb.get("imaginary", {})
         if first is None or not all(part in imaginary for part in parts.values()):
             raise PlanningError("no first observation / imaginary shape on the blackboard")
-        on_table = bb.setdefault(TABLE_REGISTRATION_KEY, {})
+        normals = bb.get(IMAGINARY_NORMALS_KEY, {})
+        on_table = register_on_table(ctx, replace(first, imaginary=imaginary), normals)
         try:
             now = observe_parts(ctx) if p.in_hand_from == "camera" else None
         except PlanningError as exc:  # a hand hides its piece: trust the grasp held it rigidly (paper eq. 2)
             ctx.log(f"align: in-hand pose from the hand motion alone ({exc})", "WARN")
             now = None
         out = {}
-        normals = bb.get(IMAGINARY_NORMALS_KEY, {})
         for arm, part in parts.items():
             model = Model(imaginary[part], normals.get(part))
-            if part not in on_table:
-                seen = first.parts[part]
-                step = max(1, len(seen.points) // 512)
-                lying = Plausibility(seen.points, ctx.cfg.scene.table.top_z,
-                                     np.asarray(ctx.cfg.scene.cameras[0].position, dtype=float))
-                on_table[part], _ = register(seen.points[::step], model, starts=REGISTRATION_STARTS, seed=ctx.cfg.seed,
-                                             observed_normals=seen.normals[::step], plausibility=lying)
             tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
             guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
             if now is None:

@@ -6,7 +6,9 @@ to it, turned in 60 deg steps. At real scale the pieces are thin shells and a gr
 material (a rim, an edge, a handle) with the fingers: each sampled point's six x-axis turns are checked
 against the camera's cloud (`finger_fit`: material between the pads narrower than the opening, nothing
 where the open fingers or the palm come down) and the best-fitting turn is kept; each candidate (a retry)
-is a NEW point. When no sampled point fits, the paper's six turns at one point are the candidates. Alignment: the assembled object
+is a NEW point. When no sampled point fits, the paper's six turns at one point are the candidates. When
+the observation says where each part lies (`poses`, registered by the runtime), the fingers are checked
+against the complete part, its unseen underside included. Alignment: the assembled object
 (the imaginary shape, else the observed parts) lifted above the parts and turned about horizontal axes
 until its separation direction lies along the world y axis, the line between the two robots.
 """
@@ -144,10 +146,10 @@ class HeuristicPolicy(Policy):
         return out
 
     def grasp_candidates(self, part: str, cloud: PartCloud, rng: np.random.Generator,
-                         obstacles: np.ndarray | None = None) -> list[GraspPose]:
+                         obstacles: np.ndarray | None = None, material: np.ndarray | None = None) -> list[GraspPose]:
         """`n_candidates` grasps of `part`, one per sampled point, each at the x-axis turn (60 deg steps)
-        whose fingers best straddle the observed material; `obstacles`: every observed point the hand must
-        not land on (both parts), default the part's own cloud."""
+        whose fingers best straddle the material (`material`: the part's points, default its observed
+        cloud); `obstacles`: every point the hand must not land on (both parts), default `material`."""
         p = self.params
         eligible = np.flatnonzero(self.graspable(cloud))
         if len(eligible) == 0:
@@ -158,7 +160,8 @@ class HeuristicPolicy(Policy):
                             min(p.n_candidates, round(360.0 / p.candidate_step_deg)))
         if not p.fit_fingers:
             return first
-        obstacles = cloud.points if obstacles is None else obstacles
+        material = cloud.points if material is None else material
+        obstacles = material if obstacles is None else obstacles
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
         step = max(1, round(360.0 / p.candidate_step_deg))
         fitting: list[GraspPose] = []
@@ -170,7 +173,7 @@ class HeuristicPolicy(Policy):
             x_axis = _random_perpendicular(approach, rng)
             for extra in (0.0, *p.deeper_m):
                 turns = [replace(g, score=s) for g in self._turns(part, contact, approach, x_axis, step, extra)
-                         if (s := finger_fit(g.X_WG, cloud.points, obstacles, floor)) is not None]
+                         if (s := finger_fit(g.X_WG, material, obstacles, floor)) is not None]
                 if turns:
                     break
             if turns and all(np.linalg.norm(contact - g.contact_point) > MIN_CANDIDATE_SPACING_M for g in fitting):
@@ -212,13 +215,23 @@ class HeuristicPolicy(Policy):
         alignment = _pose(rotation, target) @ _pose(np.eye(3), -centre)
         return unit(rotation @ separation), alignment
 
+    @staticmethod
+    def _registered(obs: Observation, part: str) -> list[np.ndarray]:
+        """The part's complete model points in the world where registration placed it (`obs.poses`): the
+        side the camera does not see, which the fingers grasp too; [] when not registered."""
+        if part not in obs.poses or part not in obs.imaginary:
+            return []
+        X = obs.poses[part]
+        return [np.asarray(obs.imaginary[part], dtype=np.float64) @ X[:3, :3].T + X[:3, 3]]
+
     # -- the plan ------------------------------------------------------------------------------------
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
         if len(obs.parts) < 2:
             raise PlanningError(f"need two observed parts, got {sorted(obs.parts)}")
         names = (list(obs.parts)[0], list(obs.parts)[1])
-        everything = np.concatenate([obs.parts[n].points for n in names])
-        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng, everything)
+        material = {n: np.concatenate([obs.parts[n].points, *self._registered(obs, n)]) for n in names}
+        everything = np.concatenate(list(material.values()))
+        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng, everything, material[name])
                       for arm, name in zip(arms, names)}
         direction, alignment = self.alignment(obs, names, rng)
         return AssemblyPlan(

@@ -1,10 +1,10 @@
-"""The in-hand / on-table registration (skills/align/in_hand.py): a partial view of a shell-shaped piece
+"""Registration (perception/registration.py): a partial view of a shell-shaped piece
 registers back onto its model within millimetres, from random starts, when normals are used."""
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from skills.align.in_hand import Model, Plausibility, register
+from perception.registration import Model, Plausibility, register
 from skills.geometry import pose_error, sample_surface
 
 

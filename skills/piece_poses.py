@@ -1,0 +1,33 @@
+"""Where the pieces lie on the table, from the camera alone: each piece's imaginary-shape part registered
+onto its observed cloud (perception/registration.py). The camera-based implementations (heuristic,
+service) use it three times: `pick` checks grasps against the complete piece (the camera sees only its
+top) and the hands' clearance once assembled; `align` carries it through the hand's motion since the
+grasp (paper eq. 2) to seed the in-hand measurement."""
+from __future__ import annotations
+
+import numpy as np
+
+from perception.observation import Observation
+from perception.registration import Model, Plausibility, register
+
+TABLE_REGISTRATION_KEY = "table_registration"  # blackboard: part -> X_W_model on the table
+REGISTRATION_STARTS = 128  # rotations tried from scratch (many pieces look alike turned)
+REGISTRATION_POINTS = 512  # the observed cloud is thinned to about this many points
+
+
+def register_on_table(ctx, obs: Observation, normals: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """part -> the pose of its model frame (the unbroken object's frame) in the world, for every observed
+    part with an imaginary shape; registered once per plan and kept on the blackboard. `normals`: the
+    imaginary shape's outward normals per part."""
+    cache = ctx.blackboard.setdefault(TABLE_REGISTRATION_KEY, {})
+    camera = np.asarray(ctx.cfg.scene.cameras[0].position, dtype=float)
+    for part, seen in obs.parts.items():
+        if part in cache or part not in obs.imaginary:
+            continue
+        step = max(1, len(seen.points) // REGISTRATION_POINTS)
+        lying = Plausibility(seen.points, ctx.cfg.scene.table.top_z, camera)
+        cache[part], rms = register(seen.points[::step], Model(obs.imaginary[part], normals.get(part)),
+                                    starts=REGISTRATION_STARTS, seed=ctx.cfg.seed,
+                                    observed_normals=seen.normals[::step], plausibility=lying)
+        ctx.log(f"registered {part!r} on the table (residual {rms * 1000:.1f} mm)")
+    return {part: cache[part] for part in obs.parts if part in cache}
