@@ -134,3 +134,22 @@ def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = No
     refined = [scored(Y, 30) for _, X in coarse[:keep] for Y in (X, *half_turns(X, model))]
     _, best = min(refined, key=lambda c: c[0])
     return icp(observed, model, best, observed_normals=observed_normals)
+
+
+def register_near(observed: np.ndarray, model: Model, X_guess: np.ndarray, observed_normals: np.ndarray | None = None,
+                  turns_deg: tuple[float, ...] = (30.0, 60.0, 90.0)) -> tuple[np.ndarray, float]:
+    """ICP from the guess and from the guess turned by +-`turns_deg` about each world axis through the
+    observed centroid; the lowest residual wins. For a piece that slipped in the hand: the carried guess
+    is off by tens of degrees, beyond what ICP from it alone recovers."""
+    centre = observed.mean(axis=0)
+    starts = [X_guess]
+    for axis in np.eye(3):
+        for angle in turns_deg:
+            for sign in (1.0, -1.0):
+                turn = np.eye(4)
+                turn[:3, :3] = Rotation.from_rotvec(sign * np.radians(angle) * axis).as_matrix()
+                turn[:3, 3] = centre - turn[:3, :3] @ centre
+                starts.append(turn @ X_guess)
+    fits = [icp(observed, model, X, iterations=30, observed_normals=observed_normals) for X in starts]
+    X, _ = min(fits, key=lambda f: f[1])
+    return icp(observed, model, X, observed_normals=observed_normals)

@@ -102,3 +102,13 @@ def hands_collide(X_a: np.ndarray, X_b: np.ndarray, margin: float = 0.0) -> bool
                               X_b[:3, :3], X_b[:3, :3] @ cb + X_b[:3, 3], hb + margin):
                 return True
     return False
+
+
+def points_in_hand(points_G: np.ndarray, margin: float = 0.0) -> bool:
+    """Whether any point (TCP frame) lies inside the open fingers' sweep or the palm, grown by `margin`."""
+    x, y, z = np.abs(points_G[:, 0]), np.abs(points_G[:, 1]), points_G[:, 2]
+    fingers = (x <= PAD_HALF_X + margin) & (y <= FINGER_OPEN_HALF + FINGER_THICK + margin) & \
+        (z >= -FINGER_LEN - margin) & (z <= PAD_HALF_Z + margin)
+    palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X + margin) & \
+        (y <= PALM_HALF_Y + margin)
+    return bool(np.any(fingers | palm))

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
 from skills.geometry import sample_surface
-from skills.hand import hands_collide, pregrasp_width
+from skills.hand import hands_collide, points_in_hand, pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.piece_poses import TABLE_REGISTRATION_KEY, register_on_table
@@ -43,6 +43,7 @@ OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made
 TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
 IMAGINARY_POINTS = 2048
 HAND_CLEARANCE_M = 0.005  # the hands stay this far apart once the pieces are assembled
+SWEEP_M = 0.15  # ... and this far back along the assembly line, a hand clears the other piece
 IMAGINARY_NORMALS_KEY = "imaginary_normals"  # blackboard: part -> (N, 3) outward normals of the imaginary shape
 
 
@@ -188,16 +189,34 @@ class PickSkill(Skill):
         return bb[PLAN_KEY]
 
     def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
-        """Whether `grasp` leaves room, once the pieces are assembled, for the other hands (`partners`:
-        arm -> its TCP pose, planned or held): both hands expressed in the unbroken object's frame (each
-        piece's frame is that frame, so this is where they will be once assembled) must not overlap."""
+        """Whether `grasp` leaves room once the pieces are assembled: for the other hands (`partners`: arm
+        -> its TCP pose, planned or held) and for the other pieces (assembly drives them towards this
+        hand). Hands and pieces expressed in the unbroken object's frame (each piece's frame is that
+        frame, so this is where they will be once assembled) must not overlap."""
         poses = self.piece_poses()
-        parts = self.ctx.blackboard[PARTS_KEY]
+        bb = self.ctx.blackboard
+        parts, shape = bb[PARTS_KEY], bb.get("imaginary", {})
         if grasp.part not in poses or any(parts[other] not in poses for other in partners):
             return True
         mine = inverse(poses[grasp.part]) @ grasp.X_WG
+        for offset in self._assembly_sweep(arm):  # the other pieces pass this hand on their way in
+            X = translated(mine, offset)
+            if any(points_in_hand((points - X[:3, 3]) @ X[:3, :3], HAND_CLEARANCE_M)
+                   for part, points in shape.items() if part != grasp.part):
+                return False
         return not any(hands_collide(mine, inverse(poses[parts[other]]) @ X_WG, HAND_CLEARANCE_M)
                        for other, X_WG in partners.items())
+
+    def _assembly_sweep(self, arm: str) -> np.ndarray:
+        """(K, 3) offsets, in the unbroken object's frame, of `arm`'s hand from where it ends assembled,
+        relative to the other piece, over the last `SWEEP_M` of the assembly (piece 2 comes in along -d,
+        piece 1 along +d; d: the plan's disassembly direction at the alignment pose)."""
+        plan = self.ctx.blackboard.get(PLAN_KEY)
+        if plan is None:
+            return np.zeros((1, 3))
+        d = plan.alignment[:3, :3].T @ (plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir))
+        sign = 1.0 if arm == self.ctx.arms[1] else -1.0
+        return np.outer(np.linspace(0.0, SWEEP_M, 7), sign * d)
 
     def _choose(self, active: list[str], plan: AssemblyPlan, held: dict[str, np.ndarray]
                 ) -> dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] | str:

@@ -27,7 +27,7 @@ import numpy as np
 import rerun as rr
 from pydantic import Field
 
-from perception.registration import Model, register
+from perception.registration import Model, register, register_near
 from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
@@ -66,6 +66,7 @@ def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray
 
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    standoff_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.1  # carried first this much further apart (0: straight there)
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
     settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
     max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
@@ -106,6 +107,8 @@ class AlignSkill(Skill):
                                f"moved by {SHIFTS_M} m)")
         M, roll, targets, goals = found
         self._log(M, direction, targets)
+        if (via := self._standoff(M, direction, in_hand, goals)) is not None:
+            yield from move_or_block(ctx, via, p.speed)
         if not (yield from move_or_block(ctx, goals, p.speed)):
             ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
         yield from ctx.wait(p.settle_s)
@@ -117,6 +120,19 @@ class AlignSkill(Skill):
         ctx.blackboard[ALIGN_KEY] = {"M": M, "direction": direction, "in_hand": in_hand, "gap": p.gap_m,
                                      "roll_deg": roll}
         return Result.ok(f"aligned (turned {roll} deg about the direction)")
+
+    def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                  goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """Joint goals with the pieces `standoff_m` further apart along the direction than at the
+        alignment pose, or None if an arm cannot reach them. Carried there first, the pieces and hands
+        come together along the line between them, not across each other's paths (two joint-space
+        motions from the table to the alignment pose can sweep one hand through the other piece)."""
+        if self.params.standoff_m <= 0.0:
+            return None
+        apart = gripper_targets(piece_targets(M, direction, self.params.gap_m + self.params.standoff_m,
+                                              self.ctx.arms), in_hand)
+        via = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in apart.items()}
+        return via if all(q is not None for q in via.values()) else None
 
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
@@ -215,7 +231,10 @@ class HeuristicAlign(AlignSkill):
             if now is None:
                 out[arm] = inverse(tcp_grasp) @ on_table[part]
                 continue
-            X_WP, rms = register(now.parts[part].points, model, guess, observed_normals=now.parts[part].normals)
+            seen = now.parts[part]
+            X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
+            if rms > p.max_icp_rms_m:  # the piece slipped in the hand: search around the carried pose
+                X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
             if rms > p.max_icp_rms_m:  # the view does not fit (the hand hides too much): trust the grasp
                 ctx.log(f"align: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m "
                         f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose from the hand motion alone", "WARN")

@@ -24,7 +24,8 @@ from skills.geometry import rotation_about, rotation_between, sample_surface, un
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
 from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH,
-                         PALM_HALF_X, PALM_HALF_Y, hands_collide, holds_without_pivot, pregrasp_width)
+                         PALM_HALF_X, PALM_HALF_Y, hands_collide, holds_without_pivot, points_in_hand,
+                         pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 
@@ -225,7 +226,7 @@ class OraclePolicy(Policy):
             return None  # the palm would
         if seam is not None and float(np.max((HAND_CORNERS @ R.T + t) @ seam[1])) > seam[0] + self.params.seam_margin_m:
             return None  # at the alignment pose the hand would reach across to the other piece's side
-        if seam is not None and self._in_hand(other_w, X_WG, self.params.hand_clearance_m):
+        if seam is not None and points_in_hand((other_w - X_WG[:3, 3]) @ X_WG[:3, :3], self.params.hand_clearance_m):
             return None  # assembled, the other piece would run into this hand
         corners = np.array([[sx * PALM_HALF_X, sy * (FINGER_OPEN_HALF + FINGER_THICK), sz]
                             for sx in (-1, 1) for sy in (-1, 1) for sz in (PAD_HALF_Z, -FINGER_LEN)])
@@ -250,13 +251,3 @@ class OraclePolicy(Policy):
         which the pads clamp without turning the piece."""
         sides = (y <= lo + band, y >= hi - band)
         return float(min(normal_along_y[side].mean() for side in sides))
-
-    @staticmethod
-    def _in_hand(points_w: np.ndarray, X_WG: np.ndarray, margin: float) -> bool:
-        """Whether any point lies inside the open fingers' sweep or the palm (grown by `margin`)."""
-        p = (points_w - X_WG[:3, 3]) @ X_WG[:3, :3]
-        x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
-        fingers = (x <= PAD_HALF_X + margin) & (y <= FINGER_OPEN_HALF + FINGER_THICK + margin) & \
-            (z >= -FINGER_LEN - margin) & (z <= PAD_HALF_Z + margin)
-        palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X + margin) & (y <= PALM_HALF_Y + margin)
-        return bool(np.any(fingers | palm))

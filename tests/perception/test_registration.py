@@ -4,7 +4,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from perception.registration import Model, Plausibility, register
+from perception.registration import Model, Plausibility, register, register_near
 from skills.geometry import pose_error, sample_surface
 
 
@@ -74,3 +74,23 @@ def test_plausibility_prefers_the_pose_that_lies_on_the_table_and_explains_the_v
     flipped[:3, 3] = centre - turn @ (centre - X_WP[:3, 3]) - np.array([0.0, 0.0, 0.02])
     assert check.penalty(X_WP, model) < 0.004  # what the shell hides of its own front counts a little
     assert check.penalty(flipped, model) > check.penalty(X_WP, model) + 0.005
+
+
+def test_a_piece_that_slipped_tens_of_degrees_in_the_hand_is_found_near_the_carried_pose():
+    rng = np.random.default_rng(2)
+    mesh = _mug_shard()
+    X_WP = np.eye(4)
+    X_WP[:3, :3] = Rotation.from_euler("xyz", [70, 10, 40], degrees=True).as_matrix()
+    X_WP[:3, 3] = [0.0, 0.05, 0.35]  # held up in the air
+    seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    model = Model(*sample_surface(mesh, 2048, rng))
+    slipped = X_WP.copy()  # where the grasp says it is: 70 deg off about the finger line, through the TCP
+    tcp = X_WP[:3, :3] @ mesh.centroid + X_WP[:3, 3] + [0.0, 0.0, 0.03]
+    turn = Rotation.from_euler("x", 70, degrees=True).as_matrix()
+    slipped[:3, :3] = turn @ X_WP[:3, :3]
+    slipped[:3, 3] = tcp + turn @ (X_WP[:3, 3] - tcp)
+    X, _ = register(seen, model, slipped, observed_normals=seen_normals)
+    assert pose_error(X, X_WP)[1] > 90.0, "ICP from the carried pose alone lands on the shell turned over"
+    X, rms = register_near(seen, model, slipped, observed_normals=seen_normals)
+    dp, dq = pose_error(X, X_WP)
+    assert rms < 0.002 and dp < 0.004 and dq < 4.0, (rms, dp, dq)

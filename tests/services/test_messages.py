@@ -38,10 +38,16 @@ def test_frame_round_trip():
 
 def test_observation_and_plan_round_trip():
     obs = make_observation()
+    pose = np.eye(4)
+    pose[:3, 3] = [0.1, -0.2, 0.03]
+    obs = Observation(parts=obs.parts, scene=obs.scene, time=obs.time, imaginary=obs.imaginary,
+                      poses={"piece_0": pose})
     out = decode_observation(encode_observation(obs))
     for name in obs.parts:
         np.testing.assert_array_equal(out.parts[name].points, obs.parts[name].points)
         np.testing.assert_array_equal(out.imaginary[name], obs.imaginary[name])
+    assert list(out.poses) == ["piece_0"]
+    np.testing.assert_array_equal(out.poses["piece_0"], pose)
     request = decode_plan_request(encode_plan_request(PlanRequest(obs, ("left", "right"), 42)))
     assert request.arms == ("left", "right") and request.seed == 42
     grasp = GraspPose(part="piece_0", X_WG=np.eye(4), contact_point=np.zeros(3), score=0.5)
@@ -65,6 +71,7 @@ def _observation_body(obs: Observation) -> dict:
     (lambda b: b["parts"]["piece_0"].__setitem__("normals", np.zeros((5, 3))), "parts.piece_0.normals", "shape"),
     (lambda b: b["parts"]["piece_0"].pop("normals"), "parts.piece_0.normals", "missing"),
     (lambda b: b.__setitem__("time", "soon"), "time", "must be a number"),
+    (lambda b: b.__setitem__("poses", {"piece_0": 2 * np.eye(4)}), "poses.piece_0", "not a rigid transform"),
 ])
 def test_bad_observations_name_the_field(mutate, field, problem):
     body = _observation_body(make_observation())

@@ -171,3 +171,31 @@ def test_finger_fit_rejects_a_wide_face_and_fingertips_below_the_floor():
     rim[:3, 3] = [0.048, 0.0, 0.09]
     assert finger_fit(rim, cup.points, cup.points, 0.0) is not None
     assert finger_fit(rim, cup.points, cup.points, 0.085) is None
+
+
+def _lip(centre, z, r_in=0.062, r_out=0.085, n=1500, seed=3) -> np.ndarray:
+    """A flat ring standing off a cup's outer wall at height z, where a finger outside the wall comes
+    down: material the camera above does not see in this test (as it misses a piece's underside)."""
+    rng = np.random.default_rng(seed)
+    a, r = rng.uniform(0, 2 * np.pi, n), rng.uniform(r_in, r_out, n)
+    return np.column_stack([r * np.cos(a), r * np.sin(a), np.full(n, z)]) + centre
+
+
+def test_registered_parts_are_checked_complete_so_the_fingers_avoid_what_the_camera_missed():
+    centres = {"piece_0": np.array([0.5, -0.15, 0.0]), "piece_1": np.array([0.5, 0.15, 0.0])}
+    seen = {name: open_cup(c, seed=k) for k, (name, c) in enumerate(centres.items())}
+    complete = {name: np.concatenate([seen[name].points, _lip(c, 0.095)]) for name, c in centres.items()}
+    everything = np.concatenate(list(complete.values()))
+
+    def misfits(plan) -> int:
+        """Candidates whose fingers do not fit the complete cups (the lip under a finger)."""
+        return sum(finger_fit(g.X_WG, complete[name], everything, 0.0) is None
+                   for arm, name in zip(ARMS, seen) for g in plan.candidates[arm])
+
+    blind = Observation(parts=seen, scene=np.zeros((0, 3)), time=0.0)
+    registered = Observation(parts=seen, scene=np.zeros((0, 3)), time=0.0, imaginary=complete,
+                             poses={name: np.eye(4) for name in seen})
+    assert misfits(HeuristicPolicy().plan(blind, ARMS, np.random.default_rng(0))) > 0
+    plan = HeuristicPolicy().plan(registered, ARMS, np.random.default_rng(0))
+    assert all(len(plan.candidates[arm]) == 12 for arm in ARMS)
+    assert misfits(plan) == 0
