@@ -112,3 +112,17 @@ def points_in_hand(points_G: np.ndarray, margin: float = 0.0) -> bool:
     palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X + margin) & \
         (y <= PALM_HALF_Y + margin)
     return bool(np.any(fingers | palm))
+
+
+def clear_once_assembled(hand: np.ndarray, other_pieces: list[np.ndarray], other_hands: list[np.ndarray],
+                         sweep: np.ndarray, margin: float) -> bool:
+    """Whether a hand (TCP pose in the unbroken object's frame, where it ends once the pieces are
+    assembled) stays `margin` clear of the other pieces' points (same frame) at each of the `sweep`
+    offsets (K, 3: where the hand is relative to them on the way in) and of the other hands (TCP poses)
+    where they end."""
+    for offset in sweep:
+        X = hand.copy()
+        X[:3, 3] = hand[:3, 3] + offset
+        if any(points_in_hand((points - X[:3, 3]) @ X[:3, :3], margin) for points in other_pieces):
+            return False
+    return not any(hands_collide(hand, other, margin) for other in other_hands)

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
 from skills.geometry import sample_surface
-from skills.hand import hands_collide, points_in_hand, pregrasp_width
+from skills.hand import clear_once_assembled, pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.piece_poses import TABLE_REGISTRATION_KEY, register_on_table
@@ -198,14 +198,10 @@ class PickSkill(Skill):
         parts, shape = bb[PARTS_KEY], bb.get("imaginary", {})
         if grasp.part not in poses or any(parts[other] not in poses for other in partners):
             return True
-        mine = inverse(poses[grasp.part]) @ grasp.X_WG
-        for offset in self._assembly_sweep(arm):  # the other pieces pass this hand on their way in
-            X = translated(mine, offset)
-            if any(points_in_hand((points - X[:3, 3]) @ X[:3, :3], HAND_CLEARANCE_M)
-                   for part, points in shape.items() if part != grasp.part):
-                return False
-        return not any(hands_collide(mine, inverse(poses[parts[other]]) @ X_WG, HAND_CLEARANCE_M)
-                       for other, X_WG in partners.items())
+        return clear_once_assembled(inverse(poses[grasp.part]) @ grasp.X_WG,
+                                    [points for part, points in shape.items() if part != grasp.part],
+                                    [inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()],
+                                    self._assembly_sweep(arm), HAND_CLEARANCE_M)
 
     def _assembly_sweep(self, arm: str) -> np.ndarray:
         """(K, 3) offsets, in the unbroken object's frame, of `arm`'s hand from where it ends assembled,

@@ -1,7 +1,8 @@
 """The hand model the grasp planners share (skills/hand.py)."""
 import numpy as np
 
-from skills.hand import PAD_POINTS_XZ, hands_collide, holds_without_pivot, pad_support, pregrasp_width
+from skills.hand import (PAD_POINTS_XZ, clear_once_assembled, hands_collide, holds_without_pivot, pad_support,
+                         pregrasp_width)
 
 
 def _wall(top_z: float, thickness: float = 0.005, slant: float = 0.0) -> np.ndarray:
@@ -46,3 +47,19 @@ def test_hands_side_by_side_collide_and_clear_once_apart():
     b[0, 3] = 0.095
     assert not hands_collide(a, b)
     assert hands_collide(a, b, margin=0.006)
+
+
+def test_a_hand_is_clear_once_assembled_only_if_the_other_piece_never_passes_through_it():
+    rng = np.random.default_rng(0)
+    other = rng.uniform([-0.03, -0.03, 0.0], [0.03, 0.03, 0.06], size=(2000, 3))  # a block above the seam z = 0
+    hand = np.eye(4)  # approaching upwards, its fingertips 1.2 cm above the TCP: 1.8 cm below the block
+    hand[:3, 3] = [0.0, 0.0, -0.03]
+    from_below = np.outer(np.linspace(0.0, 0.15, 7), [0.0, 0.0, -1.0])  # its piece comes in from below
+    from_above = -from_below  # ... from above: the fingers pass through the block on the way in
+    assert clear_once_assembled(hand, [other], [], np.zeros((1, 3)), 0.005)
+    assert clear_once_assembled(hand, [other], [], from_below, 0.005)
+    assert not clear_once_assembled(hand, [other], [], from_above, 0.005)
+    assert not clear_once_assembled(hand, [other], [], np.zeros((1, 3)), 0.02), "the margin counts"
+    beside = hand.copy()
+    beside[:3, 3] += [0.0, 0.05, 0.0]
+    assert not clear_once_assembled(hand, [other], [beside], np.zeros((1, 3)), 0.005)
