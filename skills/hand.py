@@ -114,6 +114,18 @@ def points_in_hand(points_G: np.ndarray, margin: float = 0.0) -> bool:
     return bool(np.any(fingers | palm))
 
 
+HAND_CLEARANCE_M = 0.005  # the hands, and each hand and the other piece, stay this far apart once assembled
+SWEEP_M = 0.15  # ... and a hand clears the other piece over this much of the assembly line
+
+
+def assembly_sweep(direction: np.ndarray, sign: float, length: float = SWEEP_M, steps: int = 7) -> np.ndarray:
+    """(steps, 3) offsets of a hand from where it ends assembled, relative to the other piece, over the
+    last `length` of the assembly: piece 2 comes in along -d (its hand is at +s d on the way), piece 1
+    along +d (`sign` +1 for piece 2's hand, -1 for piece 1's); `direction` d in the object frame."""
+    d = np.asarray(direction, dtype=float)
+    return np.outer(np.linspace(0.0, length, steps), sign * d / np.linalg.norm(d))
+
+
 def clear_once_assembled(hand: np.ndarray, other_pieces: list[np.ndarray], other_hands: list[np.ndarray],
                          sweep: np.ndarray, margin: float) -> bool:
     """Whether a hand (TCP pose in the unbroken object's frame, where it ends once the pieces are

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
 from skills.geometry import sample_surface
-from skills.hand import clear_once_assembled, pregrasp_width
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, pregrasp_width
 from perception.observation import Observation
 from skills.base import Result, Run, Skill, SkillParams
 from skills.piece_poses import TABLE_REGISTRATION_KEY, register_on_table
@@ -42,8 +42,6 @@ PARTS_KEY = "parts"  # blackboard: arm -> the piece name it handles
 OBSERVATION_KEY = "observation"  # blackboard: the Observation the plan was made from
 TCP_AT_GRASP_KEY = "tcp_at_grasp"  # blackboard: arm -> measured TCP pose when its fingers closed
 IMAGINARY_POINTS = 2048
-HAND_CLEARANCE_M = 0.005  # the hands stay this far apart once the pieces are assembled
-SWEEP_M = 0.15  # ... and this far back along the assembly line, a hand clears the other piece
 IMAGINARY_NORMALS_KEY = "imaginary_normals"  # blackboard: part -> (N, 3) outward normals of the imaginary shape
 
 
@@ -204,15 +202,12 @@ class PickSkill(Skill):
                                     self._assembly_sweep(arm), HAND_CLEARANCE_M)
 
     def _assembly_sweep(self, arm: str) -> np.ndarray:
-        """(K, 3) offsets, in the unbroken object's frame, of `arm`'s hand from where it ends assembled,
-        relative to the other piece, over the last `SWEEP_M` of the assembly (piece 2 comes in along -d,
-        piece 1 along +d; d: the plan's disassembly direction at the alignment pose)."""
+        """`arm`'s hand offsets from where it ends assembled, relative to the other piece, on the way in
+        (skills/hand.assembly_sweep; d: the plan's disassembly direction, in the object frame)."""
         plan = self.ctx.blackboard.get(PLAN_KEY)
         if plan is None:
             return np.zeros((1, 3))
-        d = plan.alignment[:3, :3].T @ (plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir))
-        sign = 1.0 if arm == self.ctx.arms[1] else -1.0
-        return np.outer(np.linspace(0.0, SWEEP_M, 7), sign * d)
+        return assembly_sweep(plan.alignment[:3, :3].T @ plan.disassembly_dir, 1.0 if arm == self.ctx.arms[1] else -1.0)
 
     def _choose(self, active: list[str], plan: AssemblyPlan, held: dict[str, np.ndarray]
                 ) -> dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]] | str:

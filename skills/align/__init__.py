@@ -28,6 +28,7 @@ import rerun as rr
 from pydantic import Field
 
 from perception.registration import Model, register, register_near
+from skills.arm_clearance import chain_segments, clash
 from skills.geometry import pose_error
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
@@ -66,6 +67,7 @@ def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray
 
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005  # arms, hands and the other piece keep this apart
     standoff_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.1  # carried first this much further apart (0: straight there)
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
     settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
@@ -137,21 +139,44 @@ class AlignSkill(Skill):
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
         """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
-        moved one both arms reach, there and at the assembled pose."""
+        moved one both arms reach, there and at the assembled pose, without the arms, the hands or an
+        arm and the other piece meeting at either (skills/arm_clearance.py); failing that, the first
+        reached at both, then the first reached at the gap."""
         ctx = self.ctx
-        reachable = None  # the first pose reached at the gap only: assemble then goes as far as it can
+        assemblable = reachable = None  # fallbacks: reached at both poses (something meets); at the gap only
+        clashes: dict[str, int] = {}
         for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
             M = translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset))
             targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
-            if all(q is not None for q in goals.values()):
-                if self._can_assemble(M, direction, in_hand, goals):
-                    return M, roll, targets, goals
-                reachable = reachable or (M, roll, targets, goals)
-        if reachable is not None:
+            if any(q is None for q in goals.values()):
+                continue
+            reachable = reachable or (M, roll, targets, goals)
+            if (assembled := self._assembled_goals(M, direction, in_hand, goals)) is None:
+                continue
+            assemblable = assemblable or (M, roll, targets, goals)
+            why = self._clash(M, direction, goals, self.params.gap_m) or self._clash(M, direction, assembled, 0.0)
+            if why is None:
+                return M, roll, targets, goals
+            clashes[why] = clashes.get(why, 0) + 1
+        if clashes:
+            ctx.log("align: at every alignment pose both arms reach, something meets (" +
+                    ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
+        if assemblable is None and reachable is not None:
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
                     "WARN")
-        return reachable
+        return assemblable or reachable
+
+    def _clash(self, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float) -> str | None:
+        """What meets with the arms at `goals`, the pieces `gap` from assembled (None: all clear)."""
+        ctx = self.ctx
+        shape, parts = ctx.blackboard.get("imaginary", {}), ctx.blackboard[PARTS_KEY]
+        pieces = piece_targets(M, direction, gap, ctx.arms)
+        held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
+                for arm, X in pieces.items()}
+        segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
+        tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
+        return clash(segments, tcps, held, self.params.clearance_m)
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
@@ -172,7 +197,7 @@ class AlignSkill(Skill):
             if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
                 break
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
-            if any(q is None for q in goals.values()) or not self._can_assemble(M, direction, again, goals):
+            if any(q is None for q in goals.values()) or self._assembled_goals(M, direction, again, goals) is None:
                 found = self._reachable_alignment(planned, direction, again)
                 if found is None:
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
@@ -187,11 +212,13 @@ class AlignSkill(Skill):
     def _dropped(self) -> list[str]:
         return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]
 
-    def _can_assemble(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
-                      goals: dict[str, np.ndarray]) -> bool:
-        """Whether both arms also reach the assembled pose (the end of `assemble`'s line) from their goals."""
+    def _assembled_goals(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                         goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """Joint goals at the assembled pose (the end of `assemble`'s line), IK seeded from `goals`, or
+        None if an arm cannot reach it."""
         assembled = gripper_targets(piece_targets(M, direction, 0.0, self.ctx.arms), in_hand)
-        return all(solve_ik_within_limits(self.ctx, arm, X, goals[arm]) is not None for arm, X in assembled.items())
+        out = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in assembled.items()}
+        return out if all(q is not None for q in out.values()) else None
 
     def _log(self, M: np.ndarray, direction: np.ndarray, targets: dict[str, np.ndarray]) -> None:
         rec = self.ctx.recorder

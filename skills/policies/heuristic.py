@@ -14,7 +14,8 @@ until its separation direction lies along the world y axis, the line between the
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -23,8 +24,8 @@ from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
 from skills.plan import AssemblyPlan, GraspPose
 from skills.policy import PlanningError, Policy
-from skills.hand import (FINGER_LEN, FINGER_THICK, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X, PALM_HALF_Y,
-                         holds_without_pivot, pregrasp_width)
+from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
+                         PALM_HALF_Y, assembly_sweep, clear_once_assembled, holds_without_pivot, pregrasp_width)
 
 # The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
 MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
@@ -84,6 +85,23 @@ class HeuristicParams(BaseModel):
     lift_m: float = Field(0.3, ge=0, le=1.0, description="alignment pose height above the parts' midpoint")
     max_tilt_deg: float = Field(45.0, ge=0, le=90, description="random turn about each horizontal axis")
     min_abs_y: float = Field(0.8, ge=0, le=1, description="required |y| of the turned separation direction")
+
+
+@dataclass(frozen=True)
+class Registered:
+    """A part as registration placed it: its complete points (world), its centre (of the surface points:
+    about the centre of mass of a thin shell), and whether a grasp (TCP pose) keeps the hand clear of
+    the other piece once assembled."""
+
+    points: np.ndarray
+    centre: np.ndarray
+    clears: Callable[[np.ndarray], bool]
+
+
+def _lever(X_WG: np.ndarray, centre: np.ndarray) -> float:
+    """Distance (m) from `centre` to the grasp's finger line (through the TCP along its y axis)."""
+    offset = centre - X_WG[:3, 3]
+    return float(np.linalg.norm(offset - (offset @ X_WG[:3, 1]) * X_WG[:3, 1]))
 
 
 def _random_perpendicular(v: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -146,10 +164,14 @@ class HeuristicPolicy(Policy):
         return out
 
     def grasp_candidates(self, part: str, cloud: PartCloud, rng: np.random.Generator,
-                         obstacles: np.ndarray | None = None, material: np.ndarray | None = None) -> list[GraspPose]:
+                         obstacles: np.ndarray | None = None, registered: Registered | None = None) -> list[GraspPose]:
         """`n_candidates` grasps of `part`, one per sampled point, each at the x-axis turn (60 deg steps)
-        whose fingers best straddle the material (`material`: the part's points, default its observed
-        cloud); `obstacles`: every point the hand must not land on (both parts), default `material`."""
+        whose fingers best straddle the material (the observed cloud, and the `registered` part's
+        complete points); `obstacles`: every point the hand must not land on (both parts), default the
+        material. A registered part also keeps only grasps whose hand stays clear of the other piece
+        once assembled, and orders them by their lever: the distance from the part's centre to the
+        line the fingers close along, about which gravity and the carry's accelerations turn a
+        friction grasp."""
         p = self.params
         eligible = np.flatnonzero(self.graspable(cloud))
         if len(eligible) == 0:
@@ -160,7 +182,7 @@ class HeuristicPolicy(Policy):
                             min(p.n_candidates, round(360.0 / p.candidate_step_deg)))
         if not p.fit_fingers:
             return first
-        material = cloud.points if material is None else material
+        material = cloud.points if registered is None else np.concatenate([cloud.points, registered.points])
         obstacles = material if obstacles is None else obstacles
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
         step = max(1, round(360.0 / p.candidate_step_deg))
@@ -176,8 +198,12 @@ class HeuristicPolicy(Policy):
                          if (s := finger_fit(g.X_WG, material, obstacles, floor)) is not None]
                 if turns:
                     break
+            if registered is not None:
+                turns = [g for g in turns if registered.clears(g.X_WG)]
             if turns and all(np.linalg.norm(contact - g.contact_point) > MIN_CANDIDATE_SPACING_M for g in fitting):
                 fitting.append(max(turns, key=lambda g: g.score))
+        if registered is not None:
+            fitting.sort(key=lambda g: _lever(g.X_WG, registered.centre))
         return fitting or first
 
     # -- alignment -----------------------------------------------------------------------------------
@@ -216,24 +242,37 @@ class HeuristicPolicy(Policy):
         return unit(rotation @ separation), alignment
 
     @staticmethod
-    def _registered(obs: Observation, part: str) -> list[np.ndarray]:
-        """The part's complete model points in the world where registration placed it (`obs.poses`): the
-        side the camera does not see, which the fingers grasp too; [] when not registered."""
-        if part not in obs.poses or part not in obs.imaginary:
-            return []
-        X = obs.poses[part]
-        return [np.asarray(obs.imaginary[part], dtype=np.float64) @ X[:3, :3].T + X[:3, 3]]
+    def _registered(obs: Observation, names: tuple[str, str], direction: np.ndarray, alignment: np.ndarray,
+                    ) -> dict[str, Registered]:
+        """What registration (`obs.poses`) tells about each part: its complete points in the world, its
+        centre, and whether a hand there clears the other piece over the assembly (skills/hand.py, in
+        the imaginary frame: piece 2 comes in along -d, piece 1 along +d). Empty when not registered."""
+        if not all(n in obs.poses and n in obs.imaginary for n in names):
+            return {}
+        d = alignment[:3, :3].T @ direction  # in the imaginary frame
+        out = {}
+        for k, (part, other) in enumerate((names, names[::-1])):
+            X = obs.poses[part]
+            shape = np.asarray(obs.imaginary[part], dtype=np.float64)
+            other_shape = np.asarray(obs.imaginary[other], dtype=np.float64)
+            sweep = assembly_sweep(d, 1.0 if k == 1 else -1.0)
+            points = shape @ X[:3, :3].T + X[:3, 3]
+
+            def clears(X_WG: np.ndarray, X=X, other_shape=other_shape, sweep=sweep) -> bool:
+                return clear_once_assembled(np.linalg.inv(X) @ X_WG, [other_shape], [], sweep, HAND_CLEARANCE_M)
+            out[part] = Registered(points=points, centre=points.mean(axis=0), clears=clears)
+        return out
 
     # -- the plan ------------------------------------------------------------------------------------
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
         if len(obs.parts) < 2:
             raise PlanningError(f"need two observed parts, got {sorted(obs.parts)}")
         names = (list(obs.parts)[0], list(obs.parts)[1])
-        material = {n: np.concatenate([obs.parts[n].points, *self._registered(obs, n)]) for n in names}
-        everything = np.concatenate(list(material.values()))
-        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng, everything, material[name])
-                      for arm, name in zip(arms, names)}
         direction, alignment = self.alignment(obs, names, rng)
+        registered = self._registered(obs, names, direction, alignment)
+        everything = np.concatenate([obs.parts[n].points for n in names] + [r.points for r in registered.values()])
+        candidates = {arm: self.grasp_candidates(name, obs.parts[name], rng, everything, registered.get(name))
+                      for arm, name in zip(arms, names)}
         return AssemblyPlan(
             grasps={arm: options[0] for arm, options in candidates.items()},
             disassembly_dir=direction, alignment=alignment,

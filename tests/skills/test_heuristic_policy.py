@@ -89,18 +89,17 @@ def test_same_rng_same_plan_and_different_rng_different_plan():
 @pytest.mark.parametrize("separation", [(1.0, 0.2, 0.1), (0.3, -1.0, 0.2), (0.0, 0.0, 1.0)])
 def test_alignment_turns_the_separation_onto_the_line_between_the_robots(separation):
     policy, obs = HeuristicPolicy(), observation(imaginary=True, separation=separation)
-    for seed in range(10):
-        plan = policy.plan(obs, ARMS, np.random.default_rng(seed))
-        M = plan.alignment
+    for seed in range(10):  # the alignment alone (plan() adds the grasps, which ball caps do not afford)
+        disassembly_dir, M = policy.alignment(obs, ("piece_0", "piece_1"), np.random.default_rng(seed))
         np.testing.assert_allclose(M[:3, :3].T @ M[:3, :3], np.eye(3), atol=1e-9)
         # Part 2 (right arm's) lies at +y of part 1 on the table, so it must end up on the +y side.
-        assert plan.disassembly_dir[1] > 0.8
+        assert disassembly_dir[1] > 0.8
         moved = {n: (M[:3, :3] @ pts.T).T + M[:3, 3] for n, pts in obs.imaginary.items()}
         centre = np.concatenate(list(moved.values())).mean(axis=0)
         midpoint = (obs.parts["piece_0"].points.mean(axis=0) + obs.parts["piece_1"].points.mean(axis=0)) / 2
         np.testing.assert_allclose(centre, midpoint + [0, 0, 0.3], atol=1e-9)  # lifted lift_m above the parts
         direction = moved["piece_1"].mean(axis=0) - moved["piece_0"].mean(axis=0)
-        np.testing.assert_allclose(direction / np.linalg.norm(direction), plan.disassembly_dir, atol=1e-9)
+        np.testing.assert_allclose(direction / np.linalg.norm(direction), disassembly_dir, atol=1e-9)
 
 
 def test_without_an_imaginary_shape_the_direction_comes_from_the_observed_parts():
@@ -199,3 +198,20 @@ def test_registered_parts_are_checked_complete_so_the_fingers_avoid_what_the_cam
     plan = HeuristicPolicy().plan(registered, ARMS, np.random.default_rng(0))
     assert all(len(plan.candidates[arm]) == 12 for arm in ARMS)
     assert misfits(plan) == 0
+
+
+def test_with_a_registered_part_the_grasps_with_the_shortest_lever_come_first():
+    from skills.policies.heuristic import _lever
+    centres = {"piece_0": np.array([0.5, -0.15, 0.0]), "piece_1": np.array([0.5, 0.15, 0.0])}
+    seen = {name: open_cup(c, seed=k) for k, (name, c) in enumerate(centres.items())}
+    registered = Observation(parts=seen, scene=np.zeros((0, 3)), time=0.0,
+                             imaginary={name: cloud.points for name, cloud in seen.items()},
+                             poses={name: np.eye(4) for name in seen})
+    plan = HeuristicPolicy().plan(registered, ARMS, np.random.default_rng(0))
+    blind = HeuristicPolicy().plan(Observation(parts=seen, scene=np.zeros((0, 3)), time=0.0), ARMS,
+                                   np.random.default_rng(0))
+    for arm, name in zip(ARMS, seen):
+        centre = seen[name].points.mean(axis=0)
+        levers = [_lever(g.X_WG, centre) for g in plan.candidates[arm]]
+        assert levers == sorted(levers)
+        assert levers[0] < np.median([_lever(g.X_WG, centre) for g in blind.candidates[arm]])

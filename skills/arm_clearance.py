@@ -1,0 +1,63 @@
+"""Whether two arms at a pair of joint goals keep clear of each other and of the piece the other arm
+holds: each Panda as capsules along its chain of joint origins (shoulder, upper arm, elbow, forearm,
+wrist; radius `LINK_RADIUS_M`, about the links' own) plus the hand's boxes (skills/hand.py). Cheap enough
+to check every alignment pose `align` considers, where Drake's signed-distance queries on the links'
+meshes are not (they need clean meshes; the Panda's visual-derived hulls have needle triangles)."""
+from __future__ import annotations
+
+import numpy as np
+
+from skills.hand import hands_collide, points_in_hand
+
+ARM_CHAIN = ("panda_link1", "panda_link3", "panda_link4", "panda_link5", "panda_link7", "panda_hand")
+LINK_RADIUS_M = 0.065
+SAMPLES_PER_SEGMENT = 8
+
+
+def chain_segments(link_poses: dict[str, np.ndarray]) -> np.ndarray:
+    """(K, 2, 3): the capsules' axes, from one joint origin of ARM_CHAIN to the next (world)."""
+    origins = np.array([link_poses[name][:3, 3] for name in ARM_CHAIN])
+    return np.stack([origins[:-1], origins[1:]], axis=1)
+
+
+def point_segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """(N,) distance from each point to the nearest of the segments (K, 2, 3)."""
+    a, b = segments[:, 0], segments[:, 1]  # (K, 3)
+    ab = b - a
+    length2 = np.maximum(np.einsum("kd,kd->k", ab, ab), 1e-12)
+    t = np.clip(np.einsum("nkd,kd->nk", points[:, None, :] - a[None], ab) / length2, 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - closest, axis=2).min(axis=1)
+
+
+def _sampled(segments: np.ndarray) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, SAMPLES_PER_SEGMENT)[None, :, None]
+    return (segments[:, :1] + s * (segments[:, 1:] - segments[:, :1])).reshape(-1, 3)
+
+
+def arms_clash(segments_a: np.ndarray, segments_b: np.ndarray, margin: float) -> bool:
+    """Whether two arms' capsules come within `margin` of each other."""
+    return bool(point_segment_distances(_sampled(segments_a), segments_b).min() < 2 * LINK_RADIUS_M + margin)
+
+
+def arm_touches(points: np.ndarray, segments: np.ndarray, tcp: np.ndarray, margin: float) -> bool:
+    """Whether any point (world) lies within `margin` of the arm's capsules or its open hand at `tcp`."""
+    if len(points) == 0:
+        return False
+    near = point_segment_distances(points, segments) < LINK_RADIUS_M + margin
+    return bool(near.any()) or points_in_hand((points - tcp[:3, 3]) @ tcp[:3, :3], margin)
+
+
+def clash(segments: dict[str, np.ndarray], tcps: dict[str, np.ndarray], held: dict[str, np.ndarray],
+          margin: float) -> str | None:
+    """What touches what at one pair of joint goals, or None when all is clear. `segments`/`tcps`: arm ->
+    its capsules and TCP pose; `held`: arm -> the (world) points of the piece it holds."""
+    (a, b) = tuple(segments)
+    if hands_collide(tcps[a], tcps[b], margin):
+        return f"the hands of {a} and {b} meet"
+    if arms_clash(segments[a], segments[b], margin):
+        return f"the arms {a} and {b} meet"
+    for arm, other in ((a, b), (b, a)):
+        if arm_touches(held[other], segments[arm], tcps[arm], margin):
+            return f"{arm} touches the piece {other} holds"
+    return None
