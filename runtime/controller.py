@@ -24,10 +24,10 @@ class Controller:
         self.halted = False  # a fault stopped the arms; goals are refused from then on
 
     # --- goals (what skills set) -------------------------------------------------------------
-    def move_to(self, arm: str, q: np.ndarray, speed: float = 1.0) -> bool:
+    def move_to(self, arm: str, q: np.ndarray, speed: float = 1.0, accel: float | None = None) -> bool:
         if self.halted:
             return False
-        return self.traj[arm].move_to(q, speed)
+        return self.traj[arm].move_to(q, speed, accel)
 
     def set_gripper(self, arm: str, width: float, max_force: float | None = None) -> None:
         if self.halted:

@@ -37,21 +37,25 @@ class JointTrajectory:
         self.hold()
         self.finished = True
 
-    def _set_limits(self, speed: float) -> None:
+    def _set_limits(self, speed: float, accel: float | None = None) -> None:
         self._inp.max_velocity = (self._v_max * speed).tolist()
-        # Acceleration and jerk scale less than velocity: a slow move should still start crisply.
-        self._inp.max_acceleration = (self._a_max * np.sqrt(speed)).tolist()
-        self._inp.max_jerk = (self._j_max * np.sqrt(speed)).tolist()
+        # By default acceleration and jerk scale less than velocity: a slow move should still start crisply.
+        accel = np.sqrt(speed) if accel is None else accel
+        self._inp.max_acceleration = (self._a_max * accel).tolist()
+        self._inp.max_jerk = (self._j_max * accel).tolist()
 
     @property
     def target(self) -> np.ndarray:
         return np.asarray(self._inp.target_position)
 
-    def move_to(self, q_target: np.ndarray, speed: float = 1.0) -> bool:
-        """Aim at `q_target` (clamped into the joint range) at `speed` x the limits. Returns False when the
-        target had to be clamped, so a caller can report an unreachable goal."""
+    def move_to(self, q_target: np.ndarray, speed: float = 1.0, accel: float | None = None) -> bool:
+        """Aim at `q_target` (clamped into the joint range) at `speed` x the velocity limits and `accel` x
+        the acceleration and jerk limits (default sqrt(speed)). Returns False when the target had to be
+        clamped, so a caller can report an unreachable goal."""
         if not 0.0 < speed <= 1.0:
             raise ValueError(f"speed must be in (0, 1], got {speed}")
+        if accel is not None and not 0.0 < accel <= 1.0:
+            raise ValueError(f"accel must be in (0, 1], got {accel}")
         q_target = np.asarray(q_target, dtype=float)
         if q_target.shape != (self.dofs,) or not np.all(np.isfinite(q_target)):
             raise TrajectoryError(f"joint target must be {self.dofs} finite values, got {q_target}")
@@ -60,7 +64,7 @@ class JointTrajectory:
         self._inp.target_position = clamped.tolist()
         self._inp.target_velocity = [0.0] * self.dofs
         self._inp.target_acceleration = [0.0] * self.dofs
-        self._set_limits(speed)
+        self._set_limits(speed, accel)
         self.finished = False
         return bool(np.allclose(clamped, q_target))
 

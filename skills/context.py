@@ -68,10 +68,12 @@ class SkillContext:
         seed = self.state(arm).q if q_seed is None else q_seed
         return self.kinematics.solve_ik(arm, X_WG, seed, c.ik_position_tol_m, np.radians(c.ik_orientation_tol_deg))
 
-    def move_joints(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3) -> Wait:
-        """Move the named arms to joint goals together; True once all have arrived within `tol` rad.
+    def move_joints(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3,
+                    accel: float | None = None) -> Wait:
+        """Move the named arms to joint goals together (`speed`, `accel`: fractions of the velocity and
+        acceleration limits, runtime/trajectory.py); True once all have arrived within `tol` rad.
         False at once if a goal lies outside the joint range."""
-        ok = all([self.controller.move_to(arm, q, speed) for arm, q in goals.items()])
+        ok = all([self.controller.move_to(arm, q, speed, accel) for arm, q in goals.items()])
         if not ok:
             return False
         while not all(self.controller.arrived(arm, tol) for arm in goals):

@@ -100,10 +100,11 @@ def solve_ik_within_limits(ctx, arm: str, X: np.ndarray, seed: np.ndarray | None
 
 
 def move_or_block(ctx, goals: dict[str, np.ndarray], speed: float, still_s: float = 0.3,
-                  settle_max_s: float = 1.5) -> Generator[None, None, bool]:
-    """Move to joint goals; True on arrival, False once the trajectories are done but an arm is held back
-    (blocked by contact) and has stopped moving for `still_s`, or has not arrived `settle_max_s` after."""
-    if not all([ctx.controller.move_to(arm, q, speed) for arm, q in goals.items()]):
+                  settle_max_s: float = 1.5, accel: float | None = None) -> Generator[None, None, bool]:
+    """Move to joint goals (`speed`, `accel` as for ctx.move_joints); True on arrival, False once the
+    trajectories are done but an arm is held back (blocked by contact) and has stopped moving for
+    `still_s`, or has not arrived `settle_max_s` after."""
+    if not all([ctx.controller.move_to(arm, q, speed, accel) for arm, q in goals.items()]):
         return False
     still_since = done_since = None
     while not all(ctx.controller.arrived(arm, 2e-3) for arm in goals):
@@ -153,6 +154,8 @@ class PickParams(SkillParams):
     hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # free space; slow only on the approach
     approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
+    lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
+    lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
     replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
 
 
@@ -334,7 +337,7 @@ class PickSkill(Skill):
                 ctx.controller.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
                 goals[arm] = chosen[arm][1]  # back to the pre-grasp, open
         yield from ctx.wait(0.2)
-        yield from move_or_block(ctx, goals, p.speed)
+        yield from move_or_block(ctx, goals, p.lift_speed, accel=p.lift_accel)
         for arm in active:
             if failures[arm] is None:
                 failures[arm] = self._gap_problem(arm, "lifting")

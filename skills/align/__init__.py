@@ -6,11 +6,15 @@ Each gripper's target follows paper eq. 2 from the pose of the piece in the hand
 grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is
 the piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
 piece's imaginary-shape part onto its observed cloud, seeded by the registration on the table carried
-through the measured hand motion); `oracle` reads it from the simulator. If the poses cannot be reached,
+through the measured hand motion, and searched for around that pose when the residual says the piece
+slipped); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
 line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
-until both arms have IK solutions, there and at the assembled pose (else the first pose reached at
-the gap: `assemble` then goes along the line as far as the arms reach).
+until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and each
+arm and the other piece clear of each other at both (skills/arm_clearance.py). Failing that, the first
+pose reached at both; else the first reached at the gap (`assemble` then goes along the line as far as
+the arms reach). The pieces are carried first to `standoff_m` further apart, then together along the
+line, so the two arms' joint-space motions do not sweep a hand through the other piece.
 
 A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
 carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
@@ -70,6 +74,9 @@ class AlignParams(SkillParams):
     clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005  # arms, hands and the other piece keep this apart
     standoff_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.1  # carried first this much further apart (0: straight there)
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
+    # A fraction of the acceleration and jerk limits for every motion with the pieces in hand: a friction
+    # grasp turns under the carry's accelerations (at the default sqrt(speed) pieces swung 20-45 deg).
+    carry_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15
     settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
     max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
     corrections: Annotated[int, Field(ge=0, le=10)] = 3
@@ -110,8 +117,8 @@ class AlignSkill(Skill):
         M, roll, targets, goals = found
         self._log(M, direction, targets)
         if (via := self._standoff(M, direction, in_hand, goals)) is not None:
-            yield from move_or_block(ctx, via, p.speed)
-        if not (yield from move_or_block(ctx, goals, p.speed)):
+            yield from move_or_block(ctx, via, p.speed, accel=p.carry_accel)
+        if not (yield from move_or_block(ctx, goals, p.speed, accel=p.carry_accel)):
             ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
         yield from ctx.wait(p.settle_s)
         if dropped := self._dropped():
@@ -203,7 +210,7 @@ class AlignSkill(Skill):
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
                     break
                 M, roll, _, goals = found
-            yield from move_or_block(ctx, goals, p.correction_speed)
+            yield from move_or_block(ctx, goals, p.correction_speed, accel=p.carry_accel)
             yield from ctx.wait(p.settle_s)
             if self._dropped():
                 break

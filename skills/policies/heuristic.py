@@ -168,10 +168,10 @@ class HeuristicPolicy(Policy):
         """`n_candidates` grasps of `part`, one per sampled point, each at the x-axis turn (60 deg steps)
         whose fingers best straddle the material (the observed cloud, and the `registered` part's
         complete points); `obstacles`: every point the hand must not land on (both parts), default the
-        material. A registered part also keeps only grasps whose hand stays clear of the other piece
-        once assembled, and orders them by their lever: the distance from the part's centre to the
-        line the fingers close along, about which gravity and the carry's accelerations turn a
-        friction grasp."""
+        material. A registered part's candidates come in two groups, those whose hand stays clear of the
+        other piece once assembled first (sampling goes on until `n_candidates` of them, or `fit_tries`),
+        each ordered by its lever: the distance from the part's centre to the line the fingers close
+        along, about which gravity and the carry's accelerations turn a friction grasp."""
         p = self.params
         eligible = np.flatnonzero(self.graspable(cloud))
         if len(eligible) == 0:
@@ -187,8 +187,9 @@ class HeuristicPolicy(Policy):
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
         step = max(1, round(360.0 / p.candidate_step_deg))
         fitting: list[GraspPose] = []
+        clear: list[bool] = []  # per fitting candidate: its hand clears the other piece once assembled
         for _ in range(p.fit_tries):
-            if len(fitting) == p.n_candidates:
+            if sum(clear) == p.n_candidates:
                 break
             index, approach = self._sample_approach(part, cloud, eligible, rng)
             contact = np.asarray(cloud.points[index], dtype=np.float64)
@@ -198,13 +199,15 @@ class HeuristicPolicy(Policy):
                          if (s := finger_fit(g.X_WG, material, obstacles, floor)) is not None]
                 if turns:
                     break
-            if registered is not None:
-                turns = [g for g in turns if registered.clears(g.X_WG)]
-            if turns and all(np.linalg.norm(contact - g.contact_point) > MIN_CANDIDATE_SPACING_M for g in fitting):
-                fitting.append(max(turns, key=lambda g: g.score))
-        if registered is not None:
-            fitting.sort(key=lambda g: _lever(g.X_WG, registered.centre))
-        return fitting or first
+            if not turns or any(np.linalg.norm(contact - g.contact_point) <= MIN_CANDIDATE_SPACING_M for g in fitting):
+                continue
+            clearing = [g for g in turns if registered is None or registered.clears(g.X_WG)]
+            fitting.append(max(clearing or turns, key=lambda g: g.score))
+            clear.append(bool(clearing))
+        if registered is not None:  # those that clear the other piece first, each group by lever
+            order = sorted(range(len(fitting)), key=lambda i: (not clear[i], _lever(fitting[i].X_WG, registered.centre)))
+            fitting = [fitting[i] for i in order]
+        return fitting[:p.n_candidates] or first
 
     # -- alignment -----------------------------------------------------------------------------------
     def alignment(self, obs: Observation, names: tuple[str, str], rng: np.random.Generator

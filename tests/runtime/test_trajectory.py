@@ -49,6 +49,20 @@ def test_speed_scaling_and_lowered_limits():
     assert np.abs(v).max() <= 0.25 + 1e-6
 
 
+def test_a_gentle_move_keeps_to_its_fraction_of_the_acceleration_and_jerk_limits():
+    traj = JointTrajectory(DT, LimitsConfig(), panda.Q_READY)
+    target = panda.Q_READY + np.array([0.5, -0.3, 0.4, 0.5, -0.6, 0.5, 0.8])
+    traj.move_to(target, speed=0.3)
+    _, a_default, _ = derivatives(run(traj))
+    traj.move_to(panda.Q_READY, speed=0.3, accel=0.1)
+    _, a, j = derivatives(run(traj))
+    assert np.all(np.abs(a) <= 0.1 * panda.DDQ_MAX * (1 + 1e-3))
+    assert np.all(np.abs(j) <= 0.1 * panda.DDDQ_MAX * 1.01)
+    assert np.abs(a_default).max() > 2 * np.abs(a).max()  # the default at speed 0.3: sqrt(0.3) of the limit
+    with pytest.raises(ValueError, match="accel"):
+        traj.move_to(target, accel=0.0)
+
+
 def test_targets_outside_range_are_clamped():
     traj = JointTrajectory(DT, LimitsConfig(), panda.Q_READY)
     target = panda.Q_READY.copy()
