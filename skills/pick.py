@@ -68,13 +68,14 @@ def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> tuple[di
     return points, normals
 
 
-def observe_parts(ctx) -> Observation:
+def observe_parts(ctx, only: list[str] | None = None) -> Observation:
     """One camera observation of the scene's pieces only (the label image also names robot links and the
-    table; perception is asked about the pieces), with the imaginary shape attached."""
+    table; perception is asked about the pieces; `only`: just these, e.g. those still on the table while
+    a hand holds the other out of view), with the imaginary shape attached."""
     asset = ctx.blackboard.get("asset")
     if asset is None:
         return ctx.observe()
-    names = [p.name for p in asset.pieces]
+    names = [p.name for p in asset.pieces if only is None or p.name in only]
     frame = ctx.controller.backend.frame(ctx.cfg.scene.cameras[0].name)
     ctx.recorder.image(frame)
     frame = replace(frame, label_names={k: v for k, v in frame.label_names.items() if v in names})
@@ -288,7 +289,9 @@ class PickSkill(Skill):
         if not active:
             return Result.ok("both pieces already held")
         try:
-            before = yield from self._settled_observation()
+            parts = ctx.blackboard.get(PARTS_KEY, {})
+            on_table = [parts[arm] for arm in active] if grasped and all(arm in parts for arm in active) else None
+            before = yield from self._settled_observation(on_table)  # a held piece may be out of view
             self._forget_stale_plan(before, active)
             plan = self._plan(before)
         except PlanningError as exc:
@@ -311,7 +314,7 @@ class PickSkill(Skill):
             ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
         failures: dict[str, str | None] = {arm: None for arm in active}
         try:
-            reached = observe_parts(ctx)
+            reached = observe_parts(ctx, [plan.grasps[arm].part for arm in active])
         except PlanningError as exc:  # the hands hide a piece: the disturbance cannot be judged by camera
             ctx.log(f"pick: disturbance not checked at the grasp poses ({exc})", "WARN")
             reached = None
@@ -369,14 +372,15 @@ class PickSkill(Skill):
             for key in (PLAN_KEY, TRIED_KEY, OBSERVATION_KEY, TABLE_REGISTRATION_KEY):
                 bb.pop(key, None)
 
-    def _settled_observation(self) -> Generator[None, None, Observation]:
-        """An observation once the pieces have come to rest (they settle after being dropped on the table,
-        or after a failed grasp nudged them): two views `settle_s` apart that agree within 2 mm."""
+    def _settled_observation(self, only: list[str] | None = None) -> Generator[None, None, Observation]:
+        """An observation (of the pieces `only`, default all) once they have come to rest (they settle
+        after being dropped on the table, or after a failed grasp nudged them): two views `settle_s`
+        apart that agree within 2 mm."""
         ctx, p = self.ctx, self.params
-        obs = observe_parts(ctx)
+        obs = observe_parts(ctx, only)
         for _ in range(p.settle_checks):
             yield from ctx.wait(p.settle_s)
-            again = observe_parts(ctx)
+            again = observe_parts(ctx, only)
             still = all(_displacement(obs, again, n) < 0.002 for n in again.parts)
             obs = again
             if still:
