@@ -5,9 +5,9 @@ so the seams face each other across a gap.
 Each gripper's target follows paper eq. 2 from the pose of the piece in the hand, measured after the
 grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is
 the piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
-piece's imaginary-shape part onto its observed cloud, seeded by the registration on the table carried
-through the measured hand motion, and searched for around that pose when the residual says the piece
-slipped); `oracle` reads it from the simulator. If the poses cannot be reached,
+piece's imaginary-shape part onto its observed cloud, seeded by the latest measurement, at first the
+registration on the table, carried through the measured hand motion, and searched for around that pose
+when the residual says the piece slipped); `oracle` reads it from the simulator. If the poses cannot be reached,
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
 line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
 until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and each
@@ -31,6 +31,7 @@ import numpy as np
 import rerun as rr
 from pydantic import Field
 
+from perception.observation import PartCloud
 from perception.registration import Model, register, register_near
 from skills.arm_clearance import chain_segments, clash
 from skills.geometry import pose_error
@@ -42,6 +43,7 @@ from skills.plan import AssemblyPlan
 from skills.policy import PlanningError
 
 ALIGN_KEY = "alignment"  # blackboard: AlignmentState
+IN_HAND_KEY = "in_hand_measured"  # blackboard: arm -> (TCP pose at its grasp, the latest measured X_G_P)
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
 SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
             (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
@@ -252,30 +254,45 @@ class HeuristicAlign(AlignSkill):
             raise PlanningError("no first observation / imaginary shape on the blackboard")
         normals = bb.get(IMAGINARY_NORMALS_KEY, {})
         on_table = register_on_table(ctx, replace(first, imaginary=imaginary), normals)
-        try:
-            now = observe_parts(ctx) if p.in_hand_from == "camera" else None
-        except PlanningError as exc:  # a hand hides its piece: trust the grasp held it rigidly (paper eq. 2)
-            ctx.log(f"align: in-hand pose from the hand motion alone ({exc})", "WARN")
-            now = None
+        views = self._views(list(parts.values())) if p.in_hand_from == "camera" else {}
+        last = bb.setdefault(IN_HAND_KEY, {})
         out = {}
         for arm, part in parts.items():
             model = Model(imaginary[part], normals.get(part))
             tcp_grasp = bb[TCP_AT_GRASP_KEY][arm]
-            guess = ctx.tcp_pose(arm) @ inverse(tcp_grasp) @ on_table[part]
-            if now is None:
-                out[arm] = inverse(tcp_grasp) @ on_table[part]
+            # the latest measurement of this grasp, else the registration on the table, carried with the hand
+            grasp, X_GP = last.get(arm, (None, None))
+            if grasp is None or not np.array_equal(grasp, tcp_grasp):
+                X_GP = inverse(tcp_grasp) @ on_table[part]
+            out[arm] = X_GP
+            if (seen := views.get(part)) is None:
                 continue
-            seen = now.parts[part]
+            guess = ctx.tcp_pose(arm) @ X_GP
             X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
             if rms > p.max_icp_rms_m:  # the piece slipped in the hand: search around the carried pose
                 X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
-            if rms > p.max_icp_rms_m:  # the view does not fit (the hand hides too much): trust the grasp
+            if rms > p.max_icp_rms_m:  # the view does not fit (the hand hides too much): keep the carried pose
                 ctx.log(f"align: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m "
-                        f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose from the hand motion alone", "WARN")
-                out[arm] = inverse(tcp_grasp) @ on_table[part]
+                        f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose carried with the hand", "WARN")
                 continue
             out[arm] = inverse(ctx.tcp_pose(arm)) @ X_WP
+            last[arm] = (tcp_grasp, out[arm])
         return out
+
+    def _views(self, parts: list[str]) -> dict[str, PartCloud]:
+        """part -> what the camera sees of it now; a piece its hand hides is left out (its pose is then
+        carried with the hand: paper eq. 2 with a rigid grasp)."""
+        try:
+            return dict(observe_parts(self.ctx).parts)
+        except PlanningError:
+            pass
+        views = {}
+        for part in parts:
+            try:
+                views[part] = observe_parts(self.ctx, [part]).parts[part]
+            except PlanningError as exc:
+                self.ctx.log(f"align: in-hand pose of {part!r} carried with the hand ({exc})", "WARN")
+        return views
 
 
 class ServiceAlign(HeuristicAlign):
