@@ -29,7 +29,8 @@ def test_policies_by_name_or_dotted_path_with_validated_params():
 def test_no_plan_is_a_request_error_on_the_plan_field():
     down = np.tile([0.0, 0.0, -1.0], (50, 1))
     part = PartCloud(points=np.random.default_rng(0).uniform(size=(50, 3)), normals=down)
-    obs = Observation(parts={"piece_0": part, "piece_1": part}, scene=np.zeros((0, 3)), time=0.0)
+    obs = Observation(parts={"piece_0": part, "piece_1": PartCloud(part.points + [0, 1, 0], down)},
+                      scene=np.zeros((0, 3)), time=0.0)
     service = AffordanceService(HeuristicPolicy(), recording=None)
     with pytest.raises(RequestError, match="approaching from below") as info:
         service.plan(encode_plan_request(PlanRequest(obs, ("left", "right"), 0)))
