@@ -27,6 +27,7 @@ from pydantic import Field
 from scipy.spatial import cKDTree
 
 from hw.panda import limits as panda
+from hw.types import Frame
 from skills.geometry import sample_surface
 from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, pregrasp_width
 from perception.observation import Observation
@@ -68,16 +69,23 @@ def imaginary_shape(asset, n: int = IMAGINARY_POINTS, seed: int = 0) -> tuple[di
     return points, normals
 
 
-def observe_parts(ctx, only: list[str] | None = None) -> Observation:
+def camera_frame(ctx) -> Frame:
+    """A frame from the first camera, logged to the recording."""
+    frame = ctx.controller.backend.frame(ctx.cfg.scene.cameras[0].name)
+    ctx.recorder.image(frame)
+    return frame
+
+
+def observe_parts(ctx, only: list[str] | None = None, frame: Frame | None = None) -> Observation:
     """One camera observation of the scene's pieces only (the label image also names robot links and the
     table; perception is asked about the pieces; `only`: just these, e.g. those still on the table while
-    a hand holds the other out of view), with the imaginary shape attached."""
+    a hand holds the other out of view), with the imaginary shape attached. `frame`: one already taken
+    (default: a new one, `camera_frame`)."""
     asset = ctx.blackboard.get("asset")
     if asset is None:
         return ctx.observe()
     names = [p.name for p in asset.pieces if only is None or p.name in only]
-    frame = ctx.controller.backend.frame(ctx.cfg.scene.cameras[0].name)
-    ctx.recorder.image(frame)
+    frame = camera_frame(ctx) if frame is None else frame
     frame = replace(frame, label_names={k: v for k, v in frame.label_names.items() if v in names})
     try:
         obs = ctx.services.observe(frame)
@@ -190,12 +198,11 @@ class PickSkill(Skill):
             self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
         return bb[PLAN_KEY]
 
-    def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray]) -> bool:
+    def clears(self, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> bool:
         """Whether `grasp` leaves room once the pieces are assembled: for the other hands (`partners`: arm
         -> its TCP pose, planned or held) and for the other pieces (assembly drives them towards this
         hand). Hands and pieces expressed in the unbroken object's frame (each piece's frame is that
-        frame, so this is where they will be once assembled) must not overlap."""
-        poses = self.piece_poses()
+        frame, so this is where they will be once assembled; `poses`: `piece_poses()`) must not overlap."""
         bb = self.ctx.blackboard
         parts, shape = bb[PARTS_KEY], bb.get("imaginary", {})
         if grasp.part not in poses or any(parts[other] not in poses for other in partners):
@@ -224,6 +231,7 @@ class PickSkill(Skill):
                          if i not in tried[arm] for g in (planned, _flipped(planned))]  # x and -x grasp alike
                    for arm in active}
         reach: dict[tuple[str, int], tuple | None] = {}
+        poses = self.piece_poses()
 
         def reachable(arm: str, k: int):
             if (arm, k) not in reach:
@@ -235,7 +243,7 @@ class PickSkill(Skill):
                 return {}
             arm, rest = arms[0], arms[1:]
             for k, (_, grasp) in enumerate(options[arm]):
-                if must_clear and not self.clears(arm, grasp, partners):
+                if must_clear and not self.clears(arm, grasp, partners, poses):
                     continue
                 if (qs := reachable(arm, k)) is None:
                     continue

@@ -24,7 +24,6 @@ correction does not turn it again), up to `corrections` times. `assemble` starts
 measurement."""
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Annotated, ClassVar, Generator, Literal
 
 import numpy as np
@@ -34,10 +33,10 @@ from pydantic import Field
 from perception.observation import PartCloud
 from perception.registration import Model, register, register_near
 from skills.arm_clearance import chain_segments, clash
-from skills.geometry import pose_error
+from skills.geometry import pose_error, rotation_about
 from skills.base import Result, Run, Skill, SkillParams
 from skills.pick import (GRASPED_KEY, IMAGINARY_NORMALS_KEY, OBSERVATION_KEY, PARTS_KEY, PLAN_KEY, TCP_AT_GRASP_KEY, inverse,
-                         move_or_block, observe_parts, solve_ik_within_limits, translated)
+                         camera_frame, move_or_block, observe_parts, solve_ik_within_limits, translated)
 from skills.piece_poses import register_on_table
 from skills.plan import AssemblyPlan
 from skills.policy import PlanningError
@@ -49,15 +48,10 @@ SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.0
             (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
 
 
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
-
-
 def turned_about(M: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """M turned by `angle` about the line through M's origin along `axis`."""
     out = M.copy()
-    out[:3, :3] = _rotation(axis, angle) @ M[:3, :3]
+    out[:3, :3] = rotation_about(axis, angle) @ M[:3, :3]
     return out
 
 
@@ -253,7 +247,7 @@ class HeuristicAlign(AlignSkill):
         if first is None or not all(part in imaginary for part in parts.values()):
             raise PlanningError("no first observation / imaginary shape on the blackboard")
         normals = bb.get(IMAGINARY_NORMALS_KEY, {})
-        on_table = register_on_table(ctx, replace(first, imaginary=imaginary), normals)
+        on_table = register_on_table(ctx, first, normals)  # kept from pick, else registered now
         views = self._views(list(parts.values())) if p.in_hand_from == "camera" else {}
         last = bb.setdefault(IN_HAND_KEY, {})
         out = {}
@@ -282,14 +276,15 @@ class HeuristicAlign(AlignSkill):
     def _views(self, parts: list[str]) -> dict[str, PartCloud]:
         """part -> what the camera sees of it now; a piece its hand hides is left out (its pose is then
         carried with the hand: paper eq. 2 with a rigid grasp)."""
+        frame = camera_frame(self.ctx)
         try:
-            return dict(observe_parts(self.ctx).parts)
+            return dict(observe_parts(self.ctx, frame=frame).parts)
         except PlanningError:
             pass
         views = {}
         for part in parts:
             try:
-                views[part] = observe_parts(self.ctx, [part]).parts[part]
+                views[part] = observe_parts(self.ctx, [part], frame).parts[part]
             except PlanningError as exc:
                 self.ctx.log(f"align: in-hand pose of {part!r} carried with the hand ({exc})", "WARN")
         return views
