@@ -111,6 +111,12 @@ class ControllerConfig(Strict):
     gripper: GripperConfig = GripperConfig()
     ik_position_tol_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-3
     ik_orientation_tol_deg: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    # Whose clock the control loop keeps. `lockstep` (sim only): the plant waits while a skill computes,
+    # so one seed gives one episode, bit for bit; the loop still checks signals, services and timeouts
+    # every period of wall time. `realtime`: ticks follow the wall clock and the arms hold (or follow
+    # their trajectory) while a skill computes: what real arms need, also runnable on the sim.
+    # `auto`: lockstep on the sim, realtime on real arms (RobotConfig.clock resolves it).
+    clock: Literal["auto", "lockstep", "realtime"] = "auto"
 
     @field_validator("kp", "kd")
     @classmethod
@@ -240,6 +246,14 @@ class RobotConfig(Strict):
     @classmethod
     def _arm_names(cls, arms: list[ArmConfig]) -> list[ArmConfig]:
         return _unique_names(arms, "arm")
+
+    @property
+    def clock(self) -> str:
+        """The control loop's clock, `controller.clock` with `auto` resolved: lockstep on the sim,
+        realtime on real arms."""
+        if self.controller.clock != "auto":
+            return self.controller.clock
+        return "lockstep" if self.backend.kind == "sim" else "realtime"
 
     @property
     def arm_names(self) -> tuple[str, str]:

@@ -14,7 +14,7 @@ Loc = tuple[str | int, ...]
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
     from skills.registry import UnknownSkill, resolve
 
-    problems = _task_graph(cfg) + _timing(cfg)
+    problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg)
     states = {}
     for name, st in cfg.task.states.items():
         loc: Loc = ("task", "states", name)
@@ -48,6 +48,14 @@ def _timing(cfg: RobotConfig) -> list[tuple[Loc, str]]:
         return [(("backend", "sim", "time_step"),
                  f"the controller period 1/{cfg.controller.rate_hz:g} Hz = {period * 1e3:g} ms must be a whole "
                  f"multiple of the plant step {step * 1e3:g} ms")]
+    return []
+
+
+def _clock(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """Only a simulator can pause its clock while a skill computes."""
+    if cfg.backend.kind != "sim" and cfg.controller.clock == "lockstep":
+        return [(("controller", "clock"), f"'lockstep' pauses the robot's clock while a skill computes, which "
+                 f"backend '{cfg.backend.kind}' cannot do: use realtime (or auto)")]
     return []
 
 
