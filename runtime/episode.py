@@ -1,11 +1,13 @@
-"""One episode: build everything from the config, run the task's state machine at the controller rate,
-and always leave a recording and a verdict, whatever happens (failure, exception, Ctrl-C)."""
+"""One episode: build everything from the config, run the task's state machine in the control loop
+(runtime/loop.py), and always leave a recording and a verdict, whatever happens (failure, exception,
+Ctrl-C, SIGTERM). A provisional verdict (status `running`, the current state) is written when the episode
+starts and at every transition, so that even a run killed outright is explained."""
 from __future__ import annotations
 
 import time
 import traceback
 import uuid
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -13,11 +15,12 @@ import numpy as np
 import rerun as rr
 import yaml
 
-from hw.registry import make_backend
 from runtime.config.schema import RobotConfig, StateConfig
 from runtime.controller import Controller
 from runtime.kinematics import Kinematics
+from runtime.loop import ControlLoop, LoopTiming, halt
 from runtime.recorder import Recorder
+from runtime.registry import make_backend, resolve_skill
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
 from runtime.stop import Interrupted, StopFlag
@@ -25,9 +28,7 @@ from runtime.task import TaskMachine
 from runtime.task_log import TaskLog
 from runtime.verdict import Verdict
 from skills.context import SkillContext
-from skills.registry import resolve
-
-HALT_S = 0.3  # after a stop, keep ticking this long so the arms come to rest under the controller
+from skills.task_state import TaskState
 
 
 @dataclass
@@ -35,20 +36,7 @@ class EpisodeResult:
     verdict: Verdict
     run_dir: Path
     rrd: Path | None
-    timing: "LoopTiming"
-
-
-@dataclass
-class LoopTiming:
-    """Where the loop's wall time went, per tick: the skill's step (its perception, planning, IK),
-    control (trajectories, commands, state read, fault checks), recording (scene logging incl. camera
-    renders), plant (the backend's step)."""
-
-    loop_wall_s: float = 0.0
-    skill_s: list[float] = field(default_factory=list)
-    control_s: list[float] = field(default_factory=list)
-    record_s: list[float] = field(default_factory=list)
-    plant_s: list[float] = field(default_factory=list)
+    timing: LoopTiming
 
 
 def new_run_dir(out_dir: Path, seed: int) -> Path:
@@ -64,35 +52,55 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
     config_path = write_resolved_config(cfg, run_dir)
     recording_id = str(uuid.uuid4())
     rrd = run_dir / "recording.rrd" if cfg.recording.enabled else None
+    wall0 = time.perf_counter()
+    Verdict(status="running", failed_state=None, reason="starting", sim_time=0.0, wall_time=0.0,
+            run_dir=str(run_dir), seed=cfg.seed).write(run_dir / "verdict.json")
     recorder = Recorder(rrd, cfg.recording.application_id, recording_id, cfg.arm_names,
                         [c.name for c in cfg.scene.cameras])
-    wall0 = time.perf_counter()
     status, failed_state, reason = "error", None, ""
     backend = controller = machine = scene = None
     ctx = None
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     stop = stop or StopFlag()
     timing = LoopTiming()
+
+    def check_stop() -> None:  # between the set-up steps, which run before the loop checks it
+        if stop.requested:
+            raise Interrupted
+
     try:
         services.__enter__()
-        recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}", "INFO")
+        check_stop()
+        recorder.event(f"episode starting: seed {cfg.seed}, backend {cfg.backend.kind}, clock {cfg.clock}", "INFO")
         asset = load_scene_asset(cfg)
+        check_stop()
         backend = make_backend(cfg, list(asset.pieces) if asset else None)
         backend.start()
+        check_stop()
         kinematics = Kinematics(cfg.arms, cfg.limits.q_min(), cfg.limits.q_max())
         controller = Controller(backend, cfg)
         scene = SceneLogger(recorder, kinematics, cfg, asset)
         ctx = SkillContext(cfg=cfg, controller=controller, kinematics=kinematics, recorder=recorder,
-                           rng=np.random.default_rng(cfg.seed), truth=backend.truth(), services=services)
-        ctx.blackboard["asset"] = asset
+                           rng=np.random.default_rng(cfg.seed), truth=backend.truth(), task=TaskState(asset=asset),
+                           services=services)
 
         def make_skill(name: str, st: StateConfig, attempt: int):
-            ctx.attempt = attempt
-            return resolve(st.skill, st.impl)(st.params, ctx)
+            cls = resolve_skill(st.skill, st.impl)
+            return cls(st.params, ctx.for_skill(cls, attempt))
 
         task_log = TaskLog(recorder, list(cfg.task.states))
-        machine = TaskMachine(cfg.task, make_skill, backend.time, task_log.transition, task_log.enter)
-        loop(cfg, backend, controller, machine, recorder, scene, services, stop, timing)
+
+        def on_enter(name: str, attempt: int) -> None:
+            task_log.enter(name, attempt)
+            provisional = episode_verdict("running", None, f"in {name}" + (f" (retry {attempt})" if attempt else ""),
+                                          backend, controller, machine, run_dir, cfg, time.perf_counter() - wall0)
+            provisional.current_state = name
+            provisional.write(run_dir / "verdict.json")
+
+        machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, task_log.transition, on_enter,
+                              on_worker=controller.grant, realtime=cfg.clock == "realtime")
+        ControlLoop(cfg.clock, controller, machine, recorder, scene, services, stop, cfg.task.max_sim_time_s,
+                    timing).run()
         end = machine.end
         if end is None:
             status, failed_state, reason = "failed", machine.current, \
@@ -109,6 +117,9 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         status, reason = "interrupted", f"interrupted by {stop.signal_name or 'the user'}" + (
             " (hard interrupt)" if isinstance(exc, KeyboardInterrupt) else "")
         failed_state = machine.current if machine else None
+        doing = machine.activity() if machine else ""
+        if doing:
+            reason += f" while the skill was computing {doing}"
     except Exception as exc:  # noqa: BLE001 - every error must still produce a verdict and a recording
         status, reason = "error", f"{type(exc).__name__}: {exc}"
         failed_state = machine.current if machine else None
@@ -118,7 +129,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             machine.cancel()
         if controller is not None and status != "succeeded":
             try:
-                halt(controller, backend, recorder, scene)
+                halt(controller, recorder, scene, stop, realtime=cfg.clock == "realtime")
             except Exception:  # noqa: BLE001 - a halt that fails must not hide the verdict
                 recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
         verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,
@@ -127,14 +138,14 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             from runtime.assembly_metrics import fill_verdict
 
             try:
-                fill_verdict(verdict, backend.truth(), ctx.blackboard.get("asset"), cfg, ctx.blackboard)
+                fill_verdict(verdict, backend.truth(), ctx.task.asset, cfg, ctx.task.parts)
             except Exception:  # noqa: BLE001 - a metric that fails must not lose the verdict
                 recorder.event("computing the assembly metrics failed:\n" + traceback.format_exc(), "ERROR")
         recorder.event(f"verdict: {status}" + (f" in {failed_state}" if failed_state else "") + f": {reason}",
                        "INFO" if status == "succeeded" else "ERROR", path="/task/verdict")
         recorder.log("/metrics/verdict", rr.TextDocument(f"```json\n{verdict.to_json()}\n```", media_type="text/markdown"))
-        recorder.close()
         verdict.write(run_dir / "verdict.json")
+        recorder.close()
         if backend is not None:
             backend.close()
         services.__exit__(None, None, None)
@@ -149,57 +160,8 @@ def episode_verdict(status, failed_state, reason, backend, controller, machine, 
                    steps=controller.ticks if controller else 0,
                    transitions=[{"time": t.time, "state": t.state, "attempt": t.attempt, "outcome": t.outcome.value,
                                  "reason": t.reason, "target": t.target} for t in (machine.history if machine else [])],
-                   run_dir=str(run_dir), seed=cfg.seed)
-
-
-def loop(cfg: RobotConfig, backend, controller: Controller, machine: TaskMachine, recorder: Recorder,
-         scene: SceneLogger, services: Services, stop: StopFlag, timing: LoopTiming) -> None:
-    clock = time.perf_counter
-    loop_start = clock()
-    machine.start()
-    t_end = backend.time() + cfg.task.max_sim_time_s
-    try:
-        while machine.end is None and backend.time() < t_end:
-            t0 = clock()
-            if stop.requested:
-                raise Interrupted
-            recorder.set_time(controller.ticks, backend.time())
-            lost = services.lost()
-            if lost:
-                raise ServiceLost(f"lost the {' and '.join(lost)} service{'s' if len(lost) > 1 else ''} "
-                                  f"(liveliness token gone) at t = {backend.time():.3f} s; arms halted")
-            ts = clock()
-            machine.step()
-            if machine.end is not None:
-                break
-            te = clock()
-            controller.update()
-            t1 = clock()
-            scene.tick(controller)
-            t2 = clock()
-            backend.wait_tick()
-            t3 = clock()
-            controller.read()
-            t4 = clock()
-            timing.skill_s.append(te - ts)
-            timing.control_s.append((ts - t0) + (t1 - te) + (t4 - t3))
-            timing.record_s.append(t2 - t1)
-            timing.plant_s.append(t3 - t2)
-    finally:
-        timing.loop_wall_s = clock() - loop_start
-
-
-def halt(controller: Controller, backend, recorder: Recorder, scene: SceneLogger | None) -> None:
-    """Bring both arms to rest through the trajectory generator (never a jump), logging as we go."""
-    controller.halt()
-    t_stop = backend.time() + HALT_S
-    while backend.time() < t_stop:
-        recorder.set_time(controller.ticks, backend.time())
-        controller.update()
-        if scene is not None:
-            scene.tick(controller)
-        backend.wait_tick()
-        controller.read()
+                   run_dir=str(run_dir), seed=cfg.seed,
+                   current_state=machine.current if machine else None)
 
 
 def write_resolved_config(cfg: RobotConfig, run_dir: Path) -> Path:

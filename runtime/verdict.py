@@ -8,7 +8,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Literal
 
-Status = Literal["succeeded", "failed", "interrupted", "error"]
+# "running": the provisional verdict, written when the episode starts and at each transition, so that a
+# run killed outright (SIGKILL, power cut) is still explained by its last state.
+Status = Literal["running", "succeeded", "failed", "interrupted", "error"]
 
 
 @dataclass
@@ -19,6 +21,7 @@ class Verdict:
     sim_time: float
     wall_time: float
     steps: int = 0
+    current_state: str | None = None  # the state the task was in when this verdict was written
     transitions: list[dict] = field(default_factory=list)
     # Assembly metrics (filled when the scene holds a fractured object; see runtime/assembly_metrics.py).
     delta_p_m: float | None = None

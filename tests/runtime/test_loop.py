@@ -1,0 +1,188 @@
+"""The control loop (runtime/loop.py) on the Drake sim: it keeps ticking while a skill computes, cancels a
+computation that outlives its state, answers signals and a lost service within a second whatever the skill
+is doing, always leaves a verdict (a provisional one even under SIGKILL), and in lockstep gives the same
+episode twice, bit for bit."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+import yaml
+
+from runtime.config import load_config
+from runtime.episode import run_episode
+from runtime.recording_reader import load_chunks, scalars
+
+pytestmark = pytest.mark.slow
+
+REPO = Path(__file__).resolve().parents[2]
+MOVE_YAML = REPO / "configs" / "move.yaml"
+COMPUTE = "tests.fixtures.compute_skill:Compute"
+
+
+def compute_config(tmp_path: Path, seconds: float, work: str = "sleep", clock: str = "lockstep",
+                   timeout_s: float = 120.0, **sections) -> Path:
+    """configs/move.yaml's robot with a one-state task: compute for `seconds`, then done."""
+    data = yaml.safe_load(MOVE_YAML.read_text())
+    data["controller"]["clock"] = clock
+    data["task"] = {"initial": "compute", "max_sim_time_s": 600, "states": {"compute": {
+        "skill": "move", "impl": COMPUTE, "params": {"seconds": seconds, "work": work}, "timeout_s": timeout_s,
+        "transitions": {"succeeded": "done", "failed": "fail", "timed_out": "fail"}}}}
+    data.update(sections)
+    path = tmp_path / "compute.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def start_run(config: Path, out: Path, *overrides: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "runtime.cli", "run", str(config), "--out", str(out)]
+    for o in overrides:
+        args += ["--set", o]
+    return subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def read_verdict(out: Path) -> dict | None:
+    for d in out.iterdir() if out.exists() else []:
+        path = d / "verdict.json"
+        if path.exists():
+            return json.loads(path.read_text())
+    return None
+
+
+def wait_for_state(proc: subprocess.Popen, out: Path, state: str, timeout_s: float = 120.0) -> dict:
+    """Wait until the provisional verdict says the task is in `state`."""
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        v = read_verdict(out)
+        if v and v["status"] == "running" and v["current_state"] == state:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f"the run never reached state {state}")
+
+
+def wait_exit(proc: subprocess.Popen, timeout_s: float = 60.0) -> float:
+    """Seconds until the process exits."""
+    t0 = time.perf_counter()
+    proc.communicate(timeout=timeout_s)
+    return time.perf_counter() - t0
+
+
+# --- the loop keeps its period while a skill computes ----------------------------------------------------
+def test_realtime_loop_keeps_ticking_and_sending_set_points_while_a_skill_computes(tmp_path):
+    cfg = load_config(compute_config(tmp_path, seconds=5.0, clock="realtime"))
+    result = run_episode(cfg, tmp_path / "runs")
+    v, timing = result.verdict, result.timing
+    assert v.status == "succeeded", v.reason
+    rate = cfg.controller.rate_hz
+    assert v.sim_time >= 5.0, "in real time the robot's clock goes on while the skill computes"
+    assert timing.waits >= 0.9 * 5.0 * rate, "ticks while the skill computed"
+    assert v.steps >= 0.9 * 5.0 * rate
+    assert timing.setpoints_sent == 2 * v.steps, "both arms got a set point every tick"
+    periods = np.asarray(timing.tick_wall_s[1:])
+    assert np.median(periods) == pytest.approx(1.0 / rate, rel=0.1)
+
+
+def test_lockstep_pauses_the_plant_but_the_loop_keeps_waking(tmp_path):
+    cfg = load_config(compute_config(tmp_path, seconds=2.0, clock="lockstep"))
+    result = run_episode(cfg, tmp_path / "runs")
+    v = result.verdict
+    assert v.status == "succeeded", v.reason
+    assert v.sim_time < 0.1, "the sim's clock stood still while the skill computed"
+    assert result.timing.waits >= 0.8 * 2.0 * cfg.controller.rate_hz, "the loop woke every period of wall time"
+
+
+@pytest.mark.parametrize("clock", ["realtime", "lockstep"])
+def test_a_computation_past_its_limit_is_cancelled_and_named(tmp_path, clock):
+    """Real time: the state's timeout_s counts the computation; lockstep: task.compute_timeout_s of wall time."""
+    path = compute_config(tmp_path, seconds=60.0, work="python", clock=clock, timeout_s=1.0)
+    cfg = load_config(path, ["task.compute_timeout_s=1.0"] if clock == "lockstep" else [])
+    t0 = time.perf_counter()
+    v = run_episode(cfg, tmp_path / "runs").verdict
+    assert time.perf_counter() - t0 < 30
+    assert v.status == "failed" and v.failed_state == "compute"
+    assert v.transitions[-1]["outcome"] == "timed_out"
+    assert "compute_skill.py:compute" in v.reason, v.reason
+
+
+# --- signals, SIGKILL and lost services ----------------------------------------------------------------
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_during_a_computation_ends_the_run_within_a_second(tmp_path, sig):
+    out = tmp_path / "runs"
+    proc = start_run(compute_config(tmp_path, seconds=120.0), out)
+    wait_for_state(proc, out, "compute")
+    time.sleep(1.0)  # into the computation
+    proc.send_signal(sig)
+    took_s = wait_exit(proc)
+    assert took_s < 2.0, f"exit took {took_s:.2f} s (1 s plus the halt)"
+    assert proc.returncode == 130
+    v = read_verdict(out)
+    assert v["status"] == "interrupted" and v["failed_state"] == "compute"
+    assert sig.name in v["reason"] and "compute_skill.py" in v["reason"], v["reason"]
+
+
+def test_two_sigints_during_motion_still_leave_a_verdict(tmp_path):
+    out = tmp_path / "runs"
+    proc = start_run(MOVE_YAML, out)
+    wait_for_state(proc, out, "reach")
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.15)
+    proc.send_signal(signal.SIGINT)
+    wait_exit(proc)
+    assert proc.returncode == 130
+    v = read_verdict(out)
+    assert v["status"] == "interrupted" and v["failed_state"] == "reach"
+
+
+def test_sigkill_leaves_the_provisional_verdict(tmp_path):
+    out = tmp_path / "runs"
+    proc = start_run(compute_config(tmp_path, seconds=120.0), out)
+    wait_for_state(proc, out, "compute")
+    proc.kill()
+    proc.communicate(timeout=30)
+    v = read_verdict(out)
+    assert v["status"] == "running" and v["current_state"] == "compute"
+
+
+def test_a_service_lost_during_a_computation_ends_the_episode_within_a_second(tmp_path):
+    out = tmp_path / "runs"
+    proc = start_run(compute_config(tmp_path, seconds=120.0), out, "services.launch=auto",
+                     "services.perception.endpoint=tcp/127.0.0.1:47461",
+                     "services.affordance.endpoint=tcp/127.0.0.1:47462", "services.prefix=test_loop_loss")
+    wait_for_state(proc, out, "compute")
+    time.sleep(1.0)
+    perception = [p for p in psutil.Process(proc.pid).children(recursive=True)
+                  if "perception" in " ".join(p.cmdline())]
+    assert perception, "services.launch=auto starts the perception service"
+    t0 = time.perf_counter()
+    perception[0].kill()
+    while (v := read_verdict(out))["status"] == "running":
+        assert time.perf_counter() - t0 < 10, "the loss must end the episode"
+        time.sleep(0.01)
+    took_s = time.perf_counter() - t0
+    wait_exit(proc)
+    assert took_s < 1.5, f"the episode ended {took_s:.2f} s after the service died"
+    assert v["status"] == "error" and "perception" in v["reason"] and "compute_skill.py" in v["reason"]
+
+
+# --- lockstep determinism ----------------------------------------------------------------------------
+def test_lockstep_gives_the_same_episode_twice(tmp_path):
+    cfg = load_config(MOVE_YAML)
+    runs = [run_episode(cfg, tmp_path / f"run{i}") for i in range(2)]
+    a, b = (r.verdict for r in runs)
+    assert a.status == b.status == "succeeded"
+    assert (a.sim_time, a.steps, a.transitions) == (b.sim_time, b.steps, b.transitions)
+    traces = [load_chunks(r.rrd) for r in runs]
+    for arm in cfg.arm_names:
+        for signal_name in ("q/measured", "q/commanded", "dq/measured"):
+            sa, _, qa = scalars(traces[0], f"/joints/{arm}/{signal_name}")
+            sb, _, qb = scalars(traces[1], f"/joints/{arm}/{signal_name}")
+            assert np.array_equal(sa, sb) and np.array_equal(qa, qb), f"{arm} {signal_name} differ"
