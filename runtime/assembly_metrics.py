@@ -92,13 +92,14 @@ def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> Assemb
     return AssemblyMetrics(dp, dq, bad, robots_touch, size, bool(paper), bool(strict))
 
 
-def fill_verdict(verdict, truth: GroundTruth | None, asset, cfg, blackboard: dict) -> None:
-    """Write the metrics and the failed phase (the skill of the failed state) into an episode's Verdict."""
+def fill_verdict(verdict, truth: GroundTruth | None, asset, cfg, parts: dict[str, str]) -> None:
+    """Write the metrics and the failed phase (the skill of the failed state) into an episode's Verdict.
+    `parts`: arm -> piece name, as the skills settled it (`TaskState.parts`); empty: the asset's order."""
     if verdict.failed_state and verdict.failed_state in cfg.task.states:
         verdict.failed_phase = cfg.task.states[verdict.failed_state].skill
     if truth is None or asset is None or len(asset.pieces) < 2:
         return
-    parts = blackboard.get("parts") or {arm: p.name for arm, p in zip(cfg.arm_names, asset.pieces)}
+    parts = parts or {arm: p.name for arm, p in zip(cfg.arm_names, asset.pieces)}
     m = assembly_metrics(truth, asset, parts)
     verdict.delta_p_m, verdict.delta_q_deg, verdict.bad_contacts = m.delta_p_m, m.delta_q_deg, m.bad_contacts
     verdict.success_paper, verdict.success_strict = m.success_paper, m.success_strict

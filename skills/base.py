@@ -11,7 +11,9 @@ parameters and a `SkillContext`, then drives `run()`, a generator:
 
 Implementations declare their parameters as a pydantic model `Params`, so `robot.yaml` is checked
 before anything moves, and may override `check_params` to cross-check them against the whole config
-(arm names, for example)."""
+(arm names, for example). An implementation that reads the simulator's ground truth says so
+(`uses_truth = True`): only it gets `ctx.truth`, and a config that selects it on a backend without
+truth is refused."""
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
@@ -57,6 +59,7 @@ class Skill(ABC):
     skill: ClassVar[str]  # the skill this implements: "move", "pick", ...
     impl: ClassVar[str]  # the implementation's registry name: "default", "heuristic", ...
     Params: ClassVar[type[SkillParams]] = SkillParams
+    uses_truth: ClassVar[bool] = False  # reads the simulator's ground truth (`ctx.truth`): an oracle
 
     def __init__(self, params: Any, ctx: "SkillContext"):
         self.params = params

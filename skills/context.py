@@ -1,24 +1,29 @@
-"""What a skill may use: goals for the controller, the robot's measured state and kinematics, the
-task's shared state (`blackboard`), the recorder, and motion helpers written as generators
-(`yield from ctx.move_joints(...)`). Simulator ground truth is reachable only as `ctx.truth`, which
-is None on hardware; only oracle implementations and the verdict may touch it."""
+"""Everything a skill may use, and the only way it reaches the robot: the measured and the commanded
+state, goals for the controller and the trajectories' status, camera frames and perception, kinematics,
+the planners, the recorder, the task's shared state (`task`) and the episode's random generator.
+Motions composed from these are in skills/motion.py.
+
+Simulator ground truth is `truth`, and only in the view of an implementation that declares it uses it
+(`Skill.uses_truth`, `for_skill`); everyone else gets None, as on hardware."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Callable, Generator
 
 import numpy as np
 
 from hw.backend import GroundTruth
-from hw.types import ArmState
+from hw.types import ArmState, Frame
+from skills.task_state import TaskState
 
 if TYPE_CHECKING:
     from perception.observation import Observation
-    from skills.policy import Policy
     from runtime.config.schema import RobotConfig
     from runtime.controller import Controller
     from runtime.kinematics import Kinematics
     from runtime.recorder import Recorder
+    from skills.base import Skill
+    from models.planner import Policy
 
 Wait = Generator[None, None, bool]
 
@@ -26,89 +31,65 @@ Wait = Generator[None, None, bool]
 @dataclass
 class SkillContext:
     cfg: "RobotConfig"
-    controller: "Controller"
+    controller: "Controller"  # the context's own: skills use the methods below
     kinematics: "Kinematics"
     recorder: "Recorder"
     rng: np.random.Generator
     truth: GroundTruth | None = None
-    blackboard: dict[str, Any] = field(default_factory=dict)
+    task: TaskState = field(default_factory=TaskState)
     attempt: int = 0  # 0 on the first try of a state, 1.. on its retries
-    services: Any = None  # a runtime.perception_link.Services: perception and policies, in-process or over Zenoh
+    services: Any = None  # a runtime.services_link.Services: perception and policies, in-process or over Zenoh
+
+    def for_skill(self, skill_cls: type["Skill"], attempt: int) -> "SkillContext":
+        """The view one skill instance gets: this context's state, config and connections, its
+        attempt, and the ground truth only if the implementation declares it uses it."""
+        return replace(self, attempt=attempt, truth=self.truth if skill_cls.uses_truth else None)
 
     @property
     def arms(self) -> tuple[str, str]:
         return self.cfg.arm_names
 
-    def time(self) -> float:
-        return self.controller.backend.time()
+    @property
+    def period_s(self) -> float:
+        """The control period: one `yield` of a skill."""
+        return self.controller.dt
 
+    def time(self) -> float:
+        """The robot's clock (s) at the last read."""
+        return self.controller.now
+
+    # --- the robot's state -----------------------------------------------------------------------
     def state(self, arm: str) -> ArmState:
         return self.controller.measured[arm]
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         return self.kinematics.tcp_pose(arm, self.state(arm).q)
 
-    def observe(self, camera: str | None = None) -> "Observation":
-        """Take a camera frame and turn it into per-part clouds (in-process or through the perception
-        service, as `services.launch` says). The frame is recorded too."""
-        frame = self.controller.backend.frame(camera or self.cfg.scene.cameras[0].name)
-        self.recorder.image(frame)
-        return self.services.observe(frame)
+    def external_torque(self, arm: str) -> np.ndarray:
+        """The joints' external torque estimate (N m), zeros where the backend gives none."""
+        tau = self.state(arm).tau_ext
+        return np.zeros(7) if tau is None else np.asarray(tau, dtype=float)
 
-    def policy(self, name: str) -> "Policy":
-        """A planner by name ('heuristic', 'service', 'learned', or 'package.module:Class')."""
-        return self.services.policy(name)
+    def commanded_q(self, arm: str) -> np.ndarray:
+        """The joint set point the controller sends now (where the trajectory is, not its goal)."""
+        return self.controller.traj[arm].q
 
-    def log(self, text: str, level: str = "INFO") -> None:
-        self.recorder.event(text, level)
+    # --- goals and the trajectories' status ------------------------------------------------------
+    def set_goal(self, arm: str, q: np.ndarray, speed: float = 1.0, accel: float | None = None) -> bool:
+        """Hand the controller a joint goal (`speed`, `accel`: fractions of the velocity and acceleration
+        limits, runtime/trajectory.py); False if it lies outside the joint range or the arms are halted."""
+        return self.controller.move_to(arm, q, speed, accel)
 
-    # --- motions ---------------------------------------------------------------------------------
-    def solve_ik(self, arm: str, X_WG: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray | None:
-        c = self.cfg.controller
-        seed = self.state(arm).q if q_seed is None else q_seed
-        return self.kinematics.solve_ik(arm, X_WG, seed, c.ik_position_tol_m, np.radians(c.ik_orientation_tol_deg))
+    def set_gripper(self, arm: str, width_m: float, force_n: float | None = None) -> None:
+        self.controller.set_gripper(arm, width_m, force_n)
 
-    def move_joints(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3,
-                    accel: float | None = None) -> Wait:
-        """Move the named arms to joint goals together (`speed`, `accel`: fractions of the velocity and
-        acceleration limits, runtime/trajectory.py); True once all have arrived within `tol` rad.
-        False at once if a goal lies outside the joint range."""
-        ok = all([self.controller.move_to(arm, q, speed, accel) for arm, q in goals.items()])
-        if not ok:
-            return False
-        while not all(self.controller.arrived(arm, tol) for arm in goals):
-            yield
-        return True
+    def trajectory_done(self, arm: str) -> bool:
+        """The arm's trajectory has reached its goal (the arm itself may lag behind)."""
+        return self.controller.traj[arm].finished
 
-    def move_tcp(self, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3) -> Generator[None, None, str]:
-        """Move TCPs to world poses via IK; returns "" on arrival, else what went wrong."""
-        joint_goals = {}
-        for arm, X in goals.items():
-            q = self.solve_ik(arm, X)
-            if q is None:
-                return f"no IK solution for {arm} TCP at {np.round(X[:3, 3], 3).tolist()}"
-            joint_goals[arm] = q
-        arrived = yield from self.move_joints(joint_goals, speed, tol)
-        return "" if arrived else "joint goal outside the joint range"
-
-    def gripper(self, goals: dict[str, tuple[float, float | None]], settle_s: float = 0.1,
-                timeout_s: float = 3.0) -> Wait:
-        """Command widths (m) with force limits (N) and wait until the fingers stop: each width changes by
-        less than 0.2 mm over `settle_s` (reached the width, or squeezing an object). False on timeout."""
-        for arm, (width, force) in goals.items():
-            self.controller.set_gripper(arm, width, force)
-        window = max(2, round(settle_s / self.controller.dt))
-        history: list[list[float]] = []
-        end = self.time() + timeout_s
-        while self.time() < end:
-            yield
-            history.append([self.state(a).gripper_width for a in goals])
-            if len(history) > window:
-                history.pop(0)
-                span = np.ptp(np.asarray(history), axis=0)
-                if np.all(span < 2e-4):
-                    return True
-        return False
+    def arrived(self, arm: str, tol: float = 2e-3) -> bool:
+        """Trajectory done and the measured joints within `tol` rad of the goal."""
+        return self.controller.arrived(arm, tol)
 
     def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> Wait:
         """Wait for `seconds` of robot time, or until `until()` is true (then True)."""
@@ -118,3 +99,33 @@ class SkillContext:
                 return True
             yield
         return until is not None and until()
+
+    # --- kinematics ------------------------------------------------------------------------------
+    def solve_ik(self, arm: str, X_WG: np.ndarray, q_seed: np.ndarray | None = None,
+                 position_tol_m: float | None = None, orientation_tol_rad: float | None = None) -> np.ndarray | None:
+        """Joint positions that put the TCP at `X_WG` (seeded from `q_seed`, default the measured joints),
+        within the config's IK tolerances unless given; None if none is found."""
+        c = self.cfg.controller
+        seed = self.state(arm).q if q_seed is None else q_seed
+        return self.kinematics.solve_ik(
+            arm, X_WG, seed, c.ik_position_tol_m if position_tol_m is None else position_tol_m,
+            np.radians(c.ik_orientation_tol_deg) if orientation_tol_rad is None else orientation_tol_rad)
+
+    # --- seeing and planning ---------------------------------------------------------------------
+    def camera_frame(self, camera: str | None = None) -> Frame:
+        """A new frame from `camera` (default: the first one), logged to the recording."""
+        frame = self.controller.frame(camera or self.cfg.scene.cameras[0].name)
+        self.recorder.image(frame)
+        return frame
+
+    def observe(self, frame: Frame | None = None) -> "Observation":
+        """Per-part clouds of `frame` (default: a new one from the first camera), in-process or through the
+        perception service, as `services.launch` says."""
+        return self.services.observe(self.camera_frame() if frame is None else frame)
+
+    def policy(self, name: str) -> "Policy":
+        """A planner by name ('heuristic', 'service', 'learned', or 'package.module:Class')."""
+        return self.services.policy(name)
+
+    def log(self, text: str, level: str = "INFO") -> None:
+        self.recorder.event(text, level)

@@ -1,12 +1,19 @@
-"""Small rigid-body helpers the planners share: unit vectors, axis-angle and shortest-arc rotations,
-area-weighted surface samples of a mesh."""
+"""Small rigid-body helpers the skills and planners share: unit vectors, axis-angle and shortest-arc
+rotations, 4x4 poses (inverse, moved, turned, interpolated), area-weighted surface samples of a mesh."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 
 def unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
+
+
+def unit_or_zero(v: np.ndarray) -> np.ndarray:
+    """`v` normalised, or zeros if it has (almost) no length."""
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -24,6 +31,51 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             return np.eye(3)
         return rotation_about(unit(np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])), np.pi)
     return rotation_about(axis / s, np.arctan2(s, c))
+
+
+def inverse(X: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = X[:3, :3].T
+    out[:3, 3] = -X[:3, :3].T @ X[:3, 3]
+    return out
+
+
+def translated(X: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """`X` moved by `offset` (world frame)."""
+    out = X.copy()
+    out[:3, 3] = X[:3, 3] + offset
+    return out
+
+
+def turned_about(X: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """`X` turned by `angle` rad about the line through its origin along unit `axis` (world frame)."""
+    out = X.copy()
+    out[:3, :3] = rotation_about(axis, angle) @ X[:3, :3]
+    return out
+
+
+def turn_about_z(angle: float) -> np.ndarray:
+    """The 4x4 turn by `angle` rad about z."""
+    X = np.eye(4)
+    c, s = np.cos(angle), np.sin(angle)
+    X[:2, :2] = [[c, -s], [s, c]]
+    return X
+
+
+def frame_with_z(z: np.ndarray) -> np.ndarray:
+    """A rotation whose z axis is along `z` (its turn about z: x from world y cross z, unless z is near y)."""
+    z = z / np.linalg.norm(z)
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    return np.c_[x, np.cross(z, x), z]
+
+
+def interpolated(A: np.ndarray, B: np.ndarray, s: float) -> np.ndarray:
+    """The pose the fraction `s` of the way from A to B: position along the line, orientation by slerp."""
+    out = np.eye(4)
+    out[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+    out[:3, :3] = Slerp([0.0, 1.0], Rotation.from_matrix([A[:3, :3], B[:3, :3]]))(s).as_matrix()
+    return out
 
 
 def pose_error(A: np.ndarray, B: np.ndarray) -> tuple[float, float]:

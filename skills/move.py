@@ -6,9 +6,10 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from hw.config import Pose
 from hw.panda import limits as panda
-from runtime.config.schema import Pose
 from skills.base import Result, Run, Skill, SkillParams
+from skills.motion import move_grippers, move_joints
 
 
 class ArmGoal(SkillParams):
@@ -62,7 +63,7 @@ class MoveSkill(Skill):
                 if q is None:
                     return Result.fail(f"no IK solution for {arm} TCP at {goal.tcp.xyz}")
                 joint_goals[arm] = q
-        if joint_goals and not (yield from ctx.move_joints(joint_goals, p.speed)):
+        if joint_goals and not (yield from move_joints(ctx, joint_goals, p.speed)):
             return Result.fail("joint goal outside the joint range")
         grips = {
             arm: (panda.GRIPPER_WIDTH_MAX if g.gripper == "open" else 0.0 if g.gripper == "close" else g.gripper,
@@ -71,5 +72,5 @@ class MoveSkill(Skill):
             if g.gripper is not None
         }
         if grips:
-            yield from ctx.gripper(grips)
+            yield from move_grippers(ctx, grips)
         return Result.ok(f"moved {', '.join(p.arms)}")

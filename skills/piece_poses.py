@@ -9,17 +9,16 @@ import numpy as np
 
 from perception.observation import Observation
 from perception.registration import Model, Plausibility, register
+from skills.context import SkillContext
 
-TABLE_REGISTRATION_KEY = "table_registration"  # blackboard: part -> X_W_model on the table
 REGISTRATION_STARTS = 128  # rotations tried from scratch (many pieces look alike turned)
 REGISTRATION_POINTS = 512  # the observed cloud is thinned to about this many points
 
 
-def register_on_table(ctx, obs: Observation, normals: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def register_on_table(ctx: SkillContext, obs: Observation) -> dict[str, np.ndarray]:
     """part -> the pose of its model frame (the unbroken object's frame) in the world, for every observed
-    part with an imaginary shape; registered once per plan and kept on the blackboard. `normals`: the
-    imaginary shape's outward normals per part."""
-    cache = ctx.blackboard.setdefault(TABLE_REGISTRATION_KEY, {})
+    part with an imaginary shape; registered once per plan and kept in `ctx.task.table_registration`."""
+    cache, normals = ctx.task.table_registration, ctx.task.imaginary_normals
     camera = np.asarray(ctx.cfg.scene.cameras[0].position, dtype=float)
     for part, seen in obs.parts.items():
         if part in cache or part not in obs.imaginary:

@@ -1,0 +1,200 @@
+"""`align`: carry both held pieces to the alignment poses: the assembled object at the plan's alignment
+pose M, each piece moved `gap_m` back along the disassembly direction (piece 1 by -gap, piece 2 by +gap),
+so the seams face each other across a gap.
+
+Each gripper's target follows paper eq. 2 from the pose of the piece in the hand, measured after the
+grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is
+the piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
+piece's imaginary-shape part onto its observed cloud, seeded by the latest measurement, at first the
+registration on the table, carried through the measured hand motion, and searched for around that pose
+when the residual says the piece slipped); `oracle` reads it from the simulator. If the poses cannot be reached,
+the assembled object is turned about the disassembly direction (which keeps the seams facing along the
+line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
+until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and each
+arm and the other piece clear of each other at both (skills/arm_clearance.py). Failing that, the first
+pose reached at both; else the first reached at the gap (`assemble` then goes along the line as far as
+the arms reach). The pieces are carried first to `standoff_m` further apart, then together along the
+line, so the two arms' joint-space motions do not sweep a hand through the other piece.
+
+A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
+carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
+pose is measured again and, while the piece's pose misses its target by more than `correct_m` /
+`correct_deg`, the gripper goes to the target eq. 2 gives for the new in-hand pose (slowly, so the
+correction does not turn it again), up to `corrections` times. `assemble` starts from the last
+measurement."""
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Generator, Literal
+
+import numpy as np
+from pydantic import Field
+
+from models.planner import PlanningError
+from skills.align.draw import log_alignment
+from skills.align.targets import gripper_targets, piece_targets
+from skills.arm_clearance import chain_segments, clash
+from skills.base import Result, Run, Skill, SkillParams
+from skills.geometry import pose_error, translated, turned_about
+from skills.motion import move_until_blocked, solve_ik_within_limits
+from skills.task_state import Alignment
+
+ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
+            (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
+
+
+class AlignParams(SkillParams):
+    gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005  # arms, hands and the other piece keep this apart
+    standoff_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.1  # carried first this much further apart (0: straight there)
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
+    # A fraction of the acceleration and jerk limits for every motion with the pieces in hand: a friction
+    # grasp turns under the carry's accelerations (at the default sqrt(speed) pieces swung 20-45 deg).
+    carry_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15
+    settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.2
+    max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
+    corrections: Annotated[int, Field(ge=0, le=10)] = 3
+    correction_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
+    correct_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003
+    correct_deg: Annotated[float, Field(gt=0.0, le=30.0)] = 2.0
+    # heuristic/service: the in-hand pose from ICP on the camera's view of the held piece ("camera"), or
+    # from the registration on the table carried through the hand's motion since the grasp ("grasp",
+    # paper eq. 2 with a rigid grasp; blind to slip, but not fooled by a near-symmetric piece's partial view).
+    in_hand_from: Literal["camera", "grasp"] = "camera"
+
+
+class AlignSkill(Skill):
+    skill = "align"
+    impl: ClassVar[str] = ""
+    Params = AlignParams
+
+    def measure_in_hand(self, parts: dict[str, str]) -> dict[str, np.ndarray]:
+        """arm -> X_G_P, the piece's model frame in the measured TCP frame. Raise PlanningError if unknown."""
+        raise NotImplementedError
+
+    def run(self) -> Run:
+        ctx, p = self.ctx, self.params
+        plan, grasped = ctx.task.plan, ctx.task.grasped
+        if plan is None or set(grasped) != set(ctx.arms):
+            return Result.fail("align needs both pieces held (run pick first)")
+        parts = ctx.task.parts
+        try:
+            in_hand = self.measure_in_hand(parts)
+        except PlanningError as exc:
+            return Result.fail(f"measuring the pieces in the hands: {exc}")
+        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+        found = self._reachable_alignment(plan.alignment, direction, in_hand)
+        if found is None:
+            return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
+                               f"moved by {SHIFTS_M} m)")
+        M, roll, targets, goals = found
+        log_alignment(ctx, M, direction, targets)
+        if (via := self._standoff(M, direction, in_hand, goals)) is not None:
+            yield from move_until_blocked(ctx, via, p.speed, accel=p.carry_accel)
+        if not (yield from move_until_blocked(ctx, goals, p.speed, accel=p.carry_accel)):
+            ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
+        yield from ctx.wait(p.settle_s)
+        if dropped := self._dropped():
+            return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
+        M, roll, in_hand = yield from self._correct(parts, plan.alignment, direction, M, roll, in_hand)
+        if dropped := self._dropped():
+            return Result.fail(f"{', '.join(dropped)} lost its piece while correcting the alignment pose")
+        ctx.task.alignment = Alignment(M, direction, in_hand, p.gap_m, roll)
+        return Result.ok(f"aligned (turned {roll} deg about the direction)")
+
+    def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                  goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """Joint goals with the pieces `standoff_m` further apart along the direction than at the
+        alignment pose, or None if an arm cannot reach them. Carried there first, the pieces and hands
+        come together along the line between them, not across each other's paths (two joint-space
+        motions from the table to the alignment pose can sweep one hand through the other piece)."""
+        if self.params.standoff_m <= 0.0:
+            return None
+        apart = gripper_targets(piece_targets(M, direction, self.params.gap_m + self.params.standoff_m,
+                                              self.ctx.arms), in_hand)
+        via = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in apart.items()}
+        return via if all(q is not None for q in via.values()) else None
+
+    def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                             ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
+        """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
+        moved one both arms reach, there and at the assembled pose, without the arms, the hands or an
+        arm and the other piece meeting at either (skills/arm_clearance.py); failing that, the first
+        reached at both, then the first reached at the gap."""
+        ctx = self.ctx
+        assemblable = reachable = None  # fallbacks: reached at both poses (something meets); at the gap only
+        clashes: dict[str, int] = {}
+        for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
+            M = translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset))
+            targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
+            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
+            if any(q is None for q in goals.values()):
+                continue
+            reachable = reachable or (M, roll, targets, goals)
+            if (assembled := self._assembled_goals(M, direction, in_hand, goals)) is None:
+                continue
+            assemblable = assemblable or (M, roll, targets, goals)
+            why = self._clash(M, direction, goals, self.params.gap_m) or self._clash(M, direction, assembled, 0.0)
+            if why is None:
+                return M, roll, targets, goals
+            clashes[why] = clashes.get(why, 0) + 1
+        if clashes:
+            ctx.log("align: at every alignment pose both arms reach, something meets (" +
+                    ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
+        if assemblable is None and reachable is not None:
+            ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
+                    "WARN")
+        return assemblable or reachable
+
+    def _clash(self, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float) -> str | None:
+        """What meets with the arms at `goals`, the pieces `gap` from assembled (None: all clear)."""
+        ctx = self.ctx
+        shape, parts = ctx.task.imaginary_points, ctx.task.parts
+        pieces = piece_targets(M, direction, gap, ctx.arms)
+        held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
+                for arm, X in pieces.items()}
+        segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
+        tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
+        return clash(segments, tcps, held, self.params.clearance_m)
+
+    def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
+                 roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
+        """Measure the in-hand poses again and move the grippers until the pieces sit at their targets
+        (at M, else at the first reachable turned / moved alignment pose); returns (M, roll, in-hand poses)."""
+        ctx, p = self.ctx, self.params
+        for _ in range(p.corrections):
+            try:
+                again = self.measure_in_hand(parts)
+            except PlanningError as exc:
+                ctx.log(f"align: no correction ({exc})", "WARN")
+                break
+            pieces = piece_targets(M, direction, p.gap_m, ctx.arms)
+            misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in ctx.arms}
+            ctx.log("align: pieces off their targets by " + ", ".join(
+                f"{arm} {dp * 1000:.1f} mm {dq:.1f} deg" for arm, (dp, dq) in misses.items()))
+            in_hand = again
+            if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
+                break
+            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
+            if any(q is None for q in goals.values()) or self._assembled_goals(M, direction, again, goals) is None:
+                found = self._reachable_alignment(planned, direction, again)
+                if found is None:
+                    ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
+                    break
+                M, roll, _, goals = found
+            yield from move_until_blocked(ctx, goals, p.correction_speed, accel=p.carry_accel)
+            yield from ctx.wait(p.settle_s)
+            if self._dropped():
+                break
+        return M, roll, in_hand
+
+    def _dropped(self) -> list[str]:
+        return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]
+
+    def _assembled_goals(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                         goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """Joint goals at the assembled pose (the end of `assemble`'s line), IK seeded from `goals`, or
+        None if an arm cannot reach it."""
+        assembled = gripper_targets(piece_targets(M, direction, 0.0, self.ctx.arms), in_hand)
+        out = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in assembled.items()}
+        return out if all(q is not None for q in out.values()) else None

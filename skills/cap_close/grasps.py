@@ -1,0 +1,59 @@
+"""Where the hands take the bottle (from the side, on a straight part of its body) and the cap (from
+above), as TCP poses in the order they are tried."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from models.planner import PlanningError
+from skills.cap_close.upright import Upright
+from skills.geometry import turn_about_z
+
+if TYPE_CHECKING:
+    from skills.cap_close.skill import CapCloseParams
+
+FINGERTIP_BELOW_TCP_M = 0.0115  # the pads' lowest point below the TCP (hw/panda/model.py pad grid)
+PAD_HALF_HEIGHT_M = 0.01
+YAWS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)  # turns about the vertical, in this order
+
+
+def bottle_grasps(p: "CapCloseParams", table: float, base: np.ndarray, shape: Upright) -> list[np.ndarray]:
+    """Side grasps (TCP poses) on the body: approach horizontal, fingers closing across the axis; first
+    the approach from the arm's base (`base`), then turned about the bottle's axis by up to 90 deg each
+    way, each also with the hand flipped about its approach. `table`: the table top's height."""
+    height = shape.top[2] - table
+    z, r = shape.profile[:, 0], shape.profile[:, 1]
+    # where the pads (~2 cm tall) squeeze a straight wall: a taper would push the bottle round the grip
+    straight = np.array([np.ptp(r[np.abs(z - zi) <= PAD_HALF_HEIGHT_M]) <= p.max_taper_m for zi in z])
+    z_ok = (r <= p.max_grasp_radius_m) & (z >= table + p.bottle_min_grasp_z_m) \
+        & (z <= shape.top[2] - p.neck_keepout_m) & straight
+    if not z_ok.any():
+        raise PlanningError(f"no straight part of the bottle's body narrower than max_grasp_radius_m "
+                            f"{p.max_grasp_radius_m * 1000:.0f} mm between the table clearance and the neck")
+    candidates = z[z_ok]
+    z = float(candidates[np.argmin(np.abs(candidates - (table + p.bottle_grasp_height * height)))])
+    centre = shape.point_at(z)
+    towards = np.arctan2(*(centre[:2] - base[:2])[::-1])
+    out = []
+    for turn in np.radians((0, 30, -30, 60, -60, 90, -90)):
+        approach = np.array([np.cos(towards + turn), np.sin(towards + turn), 0.0])
+        fingers = np.cross([0.0, 0.0, 1.0], approach)
+        for flip in (1.0, -1.0):
+            X = np.eye(4)
+            X[:3, :3] = np.c_[flip * np.cross(fingers, approach), flip * fingers, approach]
+            X[:3, 3] = centre
+            out.append(X)
+    return out
+
+
+def cap_grasps(p: "CapCloseParams", table: float, shape: Upright) -> list[np.ndarray]:
+    """Top-down grasps (TCP poses) at the cap's centre, every 30 deg of turn, fingertips above the table."""
+    z = max(shape.top[2] - p.cap_grip_below_top_m, table + FINGERTIP_BELOW_TCP_M + 0.002)
+    out = []
+    for yaw in np.radians(YAWS_DEG):
+        X = np.eye(4)
+        X[:3, :3] = turn_about_z(yaw)[:3, :3] @ np.diag([1.0, -1.0, -1.0])
+        X[:3, 3] = np.r_[shape.top[:2], z]
+        out.append(X)
+    return out

@@ -1,0 +1,245 @@
+"""`pick`: both arms grasp their piece and lift it.
+
+Per arm: a grasp candidate from the planner (the plan is made once, from the first observation, and kept
+in `ctx.task`), pre-grasp `pregrasp_m` back along the approach axis, a straight approach, a close
+with a force limit, the checks (the fingers stopped on something: the gap; the piece moved with the hand:
+the gap again after the lift; the pieces undisturbed by the approach: a second observation at the grasp
+poses), then a lift.
+
+An arm whose grasp held keeps its piece across retries; a retry (`ctx.attempt` = k) takes, for each arm
+still empty, the next untried candidate (the heuristic's are new points, each at its best x-axis turn of
+60 deg steps; PAPER.md), candidates without an IK solution are skipped. A failed hand goes back to its
+start pose (`q0`), so the next look at the table sees the pieces; if they moved since the plan (the failed
+grasp nudged one) and no piece is held yet, the retry plans again. Free-space motions run at `speed`, only
+the approach is slow.
+
+Implementations differ only in the planner: `heuristic` (the paper's data-collection heuristic, on the
+camera's clouds), `service` (the same request sent to the inference service), `oracle` (the simulator's
+ground truth; an upper bound and a debugging aid)."""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Annotated, ClassVar, Generator
+
+import numpy as np
+from pydantic import Field
+
+from hw.panda import limits as panda
+from models.plan import AssemblyPlan
+from models.planner import PlanningError, Policy
+from perception.observation import Observation
+from skills.base import Result, Run, Skill, SkillParams
+from skills.geometry import inverse, translated
+from skills.hand import pregrasp_width
+from skills.motion import close_grippers, move_grippers, move_joints, move_until_blocked, solve_ik_within_limits
+from skills.observation import displacement, observe_parts
+from skills.pick.draw import log_grasps
+from skills.pick.grasp_choice import choose_grasps
+from skills.piece_poses import register_on_table
+
+
+class PickParams(SkillParams):
+    pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
+    lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
+    grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 60.0
+    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
+    max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
+    settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
+    settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
+    hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # free space; slow only on the approach
+    approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
+    lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
+    lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
+    replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
+
+
+class PickSkill(Skill):
+    """Shared execution; subclasses say where the plan comes from (`planner`)."""
+
+    skill = "pick"
+    impl: ClassVar[str] = ""
+    Params = PickParams
+
+    def planner(self) -> Policy:
+        raise NotImplementedError
+
+    # -- planning ---------------------------------------------------------------------------------
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        """part -> where its model frame (the unbroken object's frame) lies in the world now, as this
+        implementation knows it (`obs`: the view to register, when planning); empty when it cannot
+        know (then every grasp counts as clearing the others)."""
+        return {}
+
+    def _plan(self, obs: Observation) -> AssemblyPlan:
+        task = self.ctx.task
+        if task.plan is None:
+            obs = replace(obs, poses=self.piece_poses(obs))
+            plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
+            task.plan = plan
+            task.plan_observation = obs
+            task.parts = {arm: g.part for arm, g in plan.grasps.items()}
+            for arm, options in plan.candidates.items():
+                log_grasps(self.ctx, f"/world/plan/grasp_candidates/{arm}", options, (240, 200, 60))
+            self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
+        return task.plan
+
+    # -- execution -----------------------------------------------------------------------------------
+    def run(self) -> Run:
+        ctx, p = self.ctx, self.params
+        grasped = ctx.task.grasped
+        for arm in list(grasped):  # a held piece can slip out while the other arm retries
+            if (why := self._gap_problem(arm, "holding it through a retry")) is not None:
+                ctx.log(f"pick: {why}; picking it again", "WARN")
+                del grasped[arm]
+                ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+        active = [arm for arm in ctx.arms if arm not in grasped]
+        if not active:
+            return Result.ok("both pieces already held")
+        try:
+            parts = ctx.task.parts
+            on_table = [parts[arm] for arm in active] if grasped and all(arm in parts for arm in active) else None
+            before = yield from self._settled_observation(on_table)  # a held piece may be out of view
+            self._forget_stale_plan(before, active)
+            plan = self._plan(before)
+        except PlanningError as exc:
+            return Result.fail(f"planning: {exc}")
+        chosen = choose_grasps(ctx, p, active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped}, self.piece_poses())
+        if isinstance(chosen, str):
+            return Result.fail(chosen)
+        log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
+        ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
+            f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
+        seen = ctx.task.plan_observation
+        widths = {arm: pregrasp_width((seen.parts[c[0].part].points - c[0].X_WG[:3, 3]) @ c[0].X_WG[:3, :3])
+                  for arm, c in chosen.items()}
+        yield from move_grippers(ctx, {arm: (widths[arm], None) for arm in active})
+        if not (yield from move_joints(ctx, {arm: c[3] for arm, c in chosen.items()}, p.speed)):
+            return Result.fail("hover joint goal outside the joint range")
+        if not (yield from move_joints(ctx, {arm: c[1] for arm, c in chosen.items()}, p.speed)):
+            return Result.fail("pre-grasp joint goal outside the joint range")
+        if not (yield from move_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
+            ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
+        failures: dict[str, str | None] = {arm: None for arm in active}
+        try:
+            reached = observe_parts(ctx, [plan.grasps[arm].part for arm in active])
+        except PlanningError as exc:  # the hands hide a piece: the disturbance cannot be judged by camera
+            ctx.log(f"pick: disturbance not checked at the grasp poses ({exc})", "WARN")
+            reached = None
+        for arm in active if reached is not None else ():
+            part = plan.grasps[arm].part
+            moved = displacement(before, reached, part)
+            failures[arm] = (f"{arm}: the approach pushed {part!r} by {moved * 100:.1f} cm"
+                             if moved > p.max_disturbance_m else None)
+        ctx.log("pick: TCP off the grasp pose by " + ", ".join(
+            f"{arm} {np.linalg.norm(ctx.tcp_pose(arm)[:3, 3] - chosen[arm][0].X_WG[:3, 3]) * 1000:.1f} mm"
+            for arm in active) + " before closing")
+        yield from close_grippers(ctx, {arm: p.grasp_force_n for arm in active})
+        for arm in active:
+            failures[arm] = failures[arm] or self._gap_problem(arm, "closing")
+            ctx.task.tcp_at_grasp[arm] = ctx.tcp_pose(arm)
+        goals = {}
+        for arm in active:
+            lifted = translated(chosen[arm][0].X_WG, np.array([0.0, 0.0, p.lift_m]))
+            q = solve_ik_within_limits(ctx, arm, lifted, chosen[arm][2])
+            goals[arm] = q if q is not None else chosen[arm][1]
+        for arm in active:
+            if failures[arm] is not None:
+                ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+                goals[arm] = chosen[arm][1]  # back to the pre-grasp, open
+        yield from ctx.wait(0.2)
+        yield from move_until_blocked(ctx, goals, p.lift_speed, accel=p.lift_accel)
+        for arm in active:
+            if failures[arm] is None:
+                failures[arm] = self._gap_problem(arm, "lifting")
+        for arm in active:
+            if failures[arm] is None:
+                grasped[arm] = chosen[arm][0]
+        bad = {arm: why for arm, why in failures.items() if why is not None}
+        for arm, why in bad.items():
+            ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
+            ctx.log(f"pick failed: {why}", "WARN")
+        if bad:  # the empty hands go back to the start pose, out of the camera's view of the pieces
+            yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in bad}, p.speed)
+            return Result.fail("; ".join(bad.values()))
+        return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
+
+    def _start_pose(self, arm: str) -> np.ndarray:
+        return np.asarray(next(a.q0 for a in self.ctx.cfg.arms if a.name == arm), dtype=float)
+
+    def _forget_stale_plan(self, now: Observation, active: list[str]) -> None:
+        """Drop the plan (and the tried candidates) if a piece moved since it was made (a failed grasp
+        nudged it), while no arm holds a piece yet (align registers a held piece from the plan's view)."""
+        task = self.ctx.task
+        if task.plan is None or len(active) < len(self.ctx.arms):
+            return
+        moved = max(displacement(task.plan_observation, now, task.parts[arm]) for arm in active)
+        if moved > self.params.replan_moved_m:
+            self.ctx.log(f"pick: a piece moved {moved * 1000:.0f} mm since the plan; planning again")
+            task.forget_plan()
+
+    def _settled_observation(self, only: list[str] | None = None) -> Generator[None, None, Observation]:
+        """An observation (of the pieces `only`, default all) once they have come to rest (they settle
+        after being dropped on the table, or after a failed grasp nudged them): two views `settle_s`
+        apart that agree within 2 mm."""
+        ctx, p = self.ctx, self.params
+        obs = observe_parts(ctx, only)
+        for _ in range(p.settle_checks):
+            yield from ctx.wait(p.settle_s)
+            again = observe_parts(ctx, only)
+            still = all(displacement(obs, again, n) < 0.002 for n in again.parts)
+            obs = again
+            if still:
+                break
+        return obs
+
+    def _gap_problem(self, arm: str, when: str) -> str | None:
+        width = self.ctx.state(arm).gripper_width
+        if width < self.params.min_finger_gap_m:
+            return f"{arm}: fingers closed to {width * 1000:.1f} mm after {when}: nothing grasped"
+        return None
+
+
+class HeuristicPick(PickSkill):
+    impl = "heuristic"
+
+    def planner(self) -> Policy:
+        return self.ctx.policy("heuristic")
+
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        """The pieces registered on the table (skills/piece_poses.py); a held piece carried with its hand
+        since the fingers closed (a rigid grasp)."""
+        task = self.ctx.task
+        on_table = dict(task.table_registration)
+        if obs is not None:
+            on_table.update(register_on_table(self.ctx, obs))
+        parts, grasped, closed = task.parts, task.grasped, task.tcp_at_grasp
+        for arm in grasped:
+            if parts.get(arm) in on_table and arm in closed:
+                on_table[parts[arm]] = self.ctx.tcp_pose(arm) @ inverse(closed[arm]) @ on_table[parts[arm]]
+        return on_table
+
+
+class ServicePick(HeuristicPick):
+    """The plug-in point of a learned planner: the plan request goes to the inference service."""
+
+    impl = "service"
+
+    def planner(self) -> Policy:
+        return self.ctx.policy("service")
+
+
+class OraclePick(PickSkill):
+    impl = "oracle"
+    uses_truth = True
+
+    def planner(self) -> Policy:
+        from skills.policies.oracle import OraclePolicy
+
+        if self.ctx.truth is None or self.ctx.task.asset is None:
+            raise PlanningError("the oracle needs the simulator's ground truth and the scene's asset")
+        bases = {arm.name: np.asarray(arm.base.xyz, dtype=float) for arm in self.ctx.cfg.arms}
+        return OraclePolicy(self.ctx.truth, self.ctx.task.asset, self.ctx.cfg.scene.table.top_z, bases)
+
+    def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
+        return self.ctx.truth.object_poses() if self.ctx.truth is not None else {}
