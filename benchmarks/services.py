@@ -27,13 +27,13 @@ import yaml
 import zenoh
 
 from hw.types import CameraIntrinsics, Frame
+from perception.messages import decode_observation, encode_frame
 from perception.service import PerceptionClient, PerceptionService
 from runtime.services.config import ServicesConfig
-from runtime.services.keys import Keys
-from runtime.services.liveliness import ServiceMonitor
-from runtime.services.messages import decode_observation, encode_frame
-from runtime.services.rpc import Client
-from runtime.services.zenoh_config import client_config
+from transport.keys import Keys
+from transport.liveliness import ServiceMonitor
+from transport.rpc import Client
+from transport.zenoh_config import client_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CALLS = 500
@@ -88,7 +88,7 @@ def query_rtts(folder: Path, n_points: int) -> tuple[list[float], int, list[floa
     """(RTTs ms, reply bytes, in-process ms, loss detection ms) for a service making n_points clouds."""
     path, services = config(folder, n_points)
     keys = Keys(services.prefix)
-    with zenoh.open(client_config(services, ("perception",))) as session:
+    with zenoh.open(client_config(services.endpoints(("perception",)))) as session:
         monitor = ServiceMonitor(session, keys, ("perception",))
         proc = serve(path)
         try:

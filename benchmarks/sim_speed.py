@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import runtime.episode as episode  # noqa: E402
-from hw.registry import make_backend  # noqa: E402
+from runtime.registry import make_backend  # noqa: E402
 from runtime.config import load_config  # noqa: E402
 
 

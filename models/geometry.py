@@ -22,7 +22,7 @@ def rotation_to_6d(R: torch.Tensor) -> torch.Tensor:
 
 def gripper_rotation(orient6: torch.Tensor) -> torch.Tensor:
     """A gripper orientation stored as (approach axis, x axis) -> its rotation (columns x, y, z) with
-    z = approach, x orthogonalised against it, y = z cross x (the frame `skills.plan.GraspPose` uses)."""
+    z = approach, x orthogonalised against it, y = z cross x (the frame `models.plan.GraspPose` uses)."""
     z = F.normalize(orient6[..., :3], dim=-1)
     xa = orient6[..., 3:]
     x = F.normalize(xa - (z * xa).sum(-1, keepdim=True) * z, dim=-1)

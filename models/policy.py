@@ -1,5 +1,5 @@
 """The learned policy: the trained shape model (disassembly direction + alignment transformation) and
-BiAffordance predictor behind `skills.policy.Policy`, turning an Observation into an AssemblyPlan.
+BiAffordance predictor behind `models.planner.Policy`, turning an Observation into an AssemblyPlan.
 
 Per plan: the imaginary shape and the observed clouds are resampled to the networks' sizes; the
 disassembly direction and M are decoded with z = 0 (the reference's inference); M1/M2 sample as the
@@ -22,8 +22,8 @@ from models.geometry import gripper_rotation
 from models.predictors.affordance import AffordanceConfig, BiAffordance
 from models.predictors.shape_model import ShapeModel, ShapeModelConfig
 from perception.observation import Observation
-from skills.plan import AssemblyPlan, GraspPose
-from skills.policy import Policy, PlanningError
+from models.plan import AssemblyPlan, GraspPose
+from models.planner import Policy, PlanningError
 
 
 def load_shape_model(directory: Path) -> ShapeModel:

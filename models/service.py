@@ -3,58 +3,19 @@ pluggable policy; and `ServicePolicy`, the client that makes the service look li
 Policy to a skill."""
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 import numpy as np
 import rerun as rr
-from pydantic import BaseModel, ValidationError
 
+from models.messages import PlanRequest, decode_plan, decode_plan_request, encode_plan, encode_plan_request
+from models.plan import AssemblyPlan
+from models.planner import PlanningError, Policy
+from perception.colours import part_colour, score_colours
 from perception.observation import Observation
-from runtime.services.codec import RequestError
-from runtime.services.keys import Keys
-from runtime.services.messages import PlanRequest, decode_plan, decode_plan_request, encode_plan, encode_plan_request
-from runtime.services.recording import part_colour, score_colours
-from runtime.services.rpc import Client, Handler, ServiceError
-from skills.plan import AssemblyPlan
-from skills.policy import PlanningError, Policy
-
-# Registered names; anything else is taken as a dotted path 'pkg.module:Class'.
-POLICIES = {"heuristic": "skills.policies.heuristic:HeuristicPolicy", "learned": "models.policy:LearnedPolicy"}
-
+from transport.codec import RequestError
+from transport.keys import Keys
+from transport.rpc import Client, Handler, ServiceError
 
 NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (PlanningError)
-
-
-class PolicyLoadError(ValueError):
-    pass
-
-
-def load_policy(name: str, params: dict[str, Any]) -> Policy:
-    """Instantiate a policy by registered name or 'pkg.module:Class'. A class with a pydantic `Params`
-    model gets `params` validated into it; a class without one takes no parameters."""
-    path = POLICIES.get(name, name)
-    module_name, _, class_name = path.partition(":")
-    if not class_name:
-        raise PolicyLoadError(f"policy {name!r}: not a registered name ({', '.join(POLICIES)}) "
-                              "and not a dotted path 'pkg.module:Class'")
-    try:
-        cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError) as error:
-        raise PolicyLoadError(f"policy {name!r}: cannot import {path} ({error})") from None
-    if not (isinstance(cls, type) and issubclass(cls, Policy)):
-        raise PolicyLoadError(f"policy {name!r}: {path} is not a skills.policy.Policy subclass")
-    params_model = getattr(cls, "Params", None)
-    if isinstance(params_model, type) and issubclass(params_model, BaseModel):
-        try:
-            validated = params_model.model_validate(params)
-        except ValidationError as error:
-            raise PolicyLoadError(f"policy {name!r} params: {error}") from None
-        # A policy built from files (checkpoints) says how with `from_params`; others take the params.
-        return cls.from_params(validated) if hasattr(cls, "from_params") else cls(validated)
-    if params:
-        raise PolicyLoadError(f"policy {name!r} takes no params, got {sorted(params)}")
-    return cls()
 
 
 class AffordanceService:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from hw.types import Frame
+from perception.config import PerceptionServiceConfig
 from perception.observation import Observation, PartCloud
-from runtime.services.config import PerceptionServiceConfig
 
 # The paper crops to 30000 points before farthest-point sampling; a stride keeps it deterministic.
 MAX_FPS_INPUT = 30000

@@ -9,13 +9,13 @@ import rerun as rr
 
 from hw.types import Frame
 from perception.clouds import PerceptionError, part_clouds
+from perception.colours import part_colour
+from perception.config import PerceptionServiceConfig
+from perception.messages import decode_frame, decode_observation, encode_frame, encode_observation
 from perception.observation import Observation
-from runtime.services.codec import RequestError
-from runtime.services.config import PerceptionServiceConfig
-from runtime.services.keys import Keys
-from runtime.services.messages import decode_frame, decode_observation, encode_frame, encode_observation
-from runtime.services.recording import part_colour
-from runtime.services.rpc import Client, Handler
+from transport.codec import RequestError
+from transport.keys import Keys
+from transport.rpc import Client, Handler
 
 
 class PerceptionService:

@@ -83,7 +83,7 @@ def _package_subcommands(sub) -> None:
     from models.cli import add_subcommands as models_commands
     from objects.cli import add_subcommands as objects_commands
     from runtime.evaluate import add_subcommands as eval_commands
-    from runtime.services.cli import add_subcommands as serve_commands
+    from runtime.services.serve import add_subcommands as serve_commands
 
     for add in (serve_commands, objects_commands, models_commands, eval_commands):
         add(sub)

@@ -7,14 +7,15 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from hw.types import Frame
-from models.service import ServicePolicy, load_policy
+from models.planner import Policy
+from models.service import ServicePolicy
 from perception.clouds import PerceptionError, part_clouds
 from perception.observation import Observation
 from perception.service import PerceptionClient
 from runtime.config.schema import RobotConfig
+from runtime.registry import make_policy
 from runtime.services.launch import ServiceConnection, connect_services
-from runtime.services.rpc import ServiceError
-from skills.policy import Policy
+from transport.rpc import ServiceError
 
 
 class ServiceLost(RuntimeError):
@@ -68,4 +69,4 @@ class Services:
                                  "set services.launch to auto or external")
             return ServicePolicy(self._conn.client, self._conn.keys, self._conn.timeout_s)
         params = self.cfg.affordance.params if name == self.cfg.affordance.policy else {}
-        return load_policy(name, params)
+        return make_policy(name, params)

@@ -158,5 +158,5 @@ def add_panda(plant: MultibodyPlant, name: str, X_WB: np.ndarray) -> ModelInstan
 
 def tcp_frame(plant: MultibodyPlant, instance: ModelInstanceIndex) -> Frame:
     """The TCP frame: `panda_hand` moved 0.1034 m along its z (between the fingertips); z is the approach
-    axis, y the line the fingers close along (as `skills.plan.GraspPose` expects)."""
+    axis, y the line the fingers close along (as `models.plan.GraspPose` expects)."""
     return plant.GetFrameByName(TCP_FRAME, instance)

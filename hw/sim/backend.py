@@ -3,9 +3,9 @@ bodies for the pieces, and RGB-D cameras.
 
 How the real robot is modelled:
 - Arm: the Panda's own joint impedance loop, as Drake's implicit PD-controlled actuators (gains from
-  `cfg.controller.kp/kd`, set point from `command()`) plus gravity compensation fed forward at every
+  `controller.kp/kd`, set point from `command()`) plus gravity compensation fed forward at every
   control tick (the real Panda compensates its own gravity; a held load is not compensated).
-- Watchdog: a set point older than `cfg.controller.command_timeout_s` is stale; the arm is then held
+- Watchdog: a set point older than `controller.command_timeout_s` is stale; the arm is then held
   where it was when the stream stopped, and `health(arm).stale` says so.
 - Gripper: like franka's `grasp()`: the fingers travel towards the commanded width at the configured
   speed, and the finger set point never runs further than `max_force / kp` past the measured finger
@@ -13,6 +13,7 @@ How the real robot is modelled:
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -25,14 +26,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, FixedInputPortValue
 
 from hw.backend import Backend
+from hw.config import ArmConfig, ArmControlConfig
 from hw.panda import limits
 from hw.panda.model import ARM_JOINTS, FINGER_JOINTS, add_panda
 from hw.sim.bodies import FreeBody, add_free_body
 from hw.sim.camera import CameraRig
+from hw.sim.config import SceneConfig, SimConfig, TableConfig
 from hw.sim.scene import add_table, set_friction
 from hw.sim.truth import SimTruth, body_key
 from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
-from runtime.config.schema import RobotConfig
 
 Piece = Union[FreeBody, Any]  # Any: an objects.PieceAsset (name, visual/collision OBJs, mass properties)
 
@@ -57,17 +59,19 @@ class _ArmChannel:
 
 
 class SimBackend(Backend):
-    def __init__(self, cfg: RobotConfig, pieces: list[Piece] | None = None) -> None:
-        """`pieces`: the free bodies of the scene, either `objects.PieceAsset`s (placed one on each robot's
-        side) or `FreeBody`s (placed where they say)."""
-        self._cfg = cfg
-        self.arms = cfg.arm_names
-        self._period = 1.0 / cfg.controller.rate_hz
-        sim = cfg.backend.sim
+    def __init__(self, sim: SimConfig, arms: Sequence[ArmConfig], control: ArmControlConfig, scene: SceneConfig,
+                 seed: int = 0, pieces: list[Piece] | None = None) -> None:
+        """`control`: how the arms' joint loop follows set points (`controller:` in robot.yaml); `seed` with
+        `scene.placement_seed` draws where the pieces start. `pieces`: the free bodies of the scene, either
+        `objects.PieceAsset`s (placed one on each robot's side) or `FreeBody`s (placed where they say)."""
+        self._arms = tuple(arms)
+        self._control = control
+        self.arms = tuple(arm.name for arm in self._arms)
+        self._period = 1.0 / control.rate_hz
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(_plant_config(cfg), builder)
-        placed = _place(cfg, list(pieces or []))
-        self._instances, self._pieces = _populate(plant, scene_graph, cfg, placed)
+        plant, scene_graph = AddMultibodyPlant(_plant_config(sim), builder)
+        placed = _place(list(pieces or []), self._arms, scene, seed)
+        self._instances, self._pieces = _populate(plant, scene_graph, self._arms, scene, placed)
         self._set_gains(plant)
         plant.Finalize()
         self._diagram = builder.Build()
@@ -79,8 +83,8 @@ class SimBackend(Backend):
         # Cameras look at a twin of the plant that only renders, so that stepping never pays for keeping
         # render engines up to date.
         self._cameras = (
-            CameraRig(cfg.scene.cameras, lambda p, sg: _populate(p, sg, cfg, placed), _plant_config(cfg))
-            if cfg.scene.cameras
+            CameraRig(scene.cameras, lambda p, sg: _populate(p, sg, self._arms, scene, placed), _plant_config(sim))
+            if scene.cameras
             else None
         )
         # The segmentation a real camera pipeline would give: one class per object part. Robot links and
@@ -97,7 +101,7 @@ class SimBackend(Backend):
         self._closed = False
 
     def _set_gains(self, plant) -> None:
-        ctrl = self._cfg.controller
+        ctrl = self._control
         for instance in self._instances.values():
             for i, name in enumerate(ARM_JOINTS):
                 actuator = plant.GetJointActuatorByName(f"{name}_actuator", instance)
@@ -111,8 +115,8 @@ class SimBackend(Backend):
         if self._closed:
             raise RuntimeError("SimBackend.start(): the backend was closed")
         plant, ctx = self._plant, self._ctx
-        force = self._cfg.controller.gripper.max_force_n
-        for arm_cfg in self._cfg.arms:
+        force = self._control.gripper.max_force_n
+        for arm_cfg in self._arms:
             instance = self._instances[arm_cfg.name]
             q0 = np.asarray(arm_cfg.q0, dtype=float)
             w0 = arm_cfg.gripper_width0
@@ -193,11 +197,11 @@ class SimBackend(Backend):
         plant, ctx = self._plant, self._ctx
         now = self.time()
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
-        finger_step = self._cfg.controller.gripper.speed_mps / 2 * self._period
+        finger_step = self._control.gripper.speed_mps / 2 * self._period
         for arm, instance in self._instances.items():
             ch = self._channels[arm]
             q = plant.GetPositions(ctx, instance)
-            if not ch.holding and now - ch.last_command_time > self._cfg.controller.command_timeout_s:
+            if not ch.holding and now - ch.last_command_time > self._control.command_timeout_s:
                 ch.holding = True
                 ch.q_set, ch.dq_set = q[:7].copy(), np.zeros(7)
             ch.finger_target += np.clip(ch.finger_goal - ch.finger_target, -finger_step, finger_step)
@@ -225,19 +229,19 @@ class SimBackend(Backend):
         return SimTruth(self._plant, self._ctx, self._instances, self._pieces)
 
 
-def _plant_config(cfg: RobotConfig) -> MultibodyPlantConfig:
-    sim = cfg.backend.sim
+def _plant_config(sim: SimConfig) -> MultibodyPlantConfig:
     return MultibodyPlantConfig(
         time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation, contact_model="point"
     )
 
 
 def _populate(
-    plant: MultibodyPlant, scene_graph: SceneGraph, cfg: RobotConfig, placed: list[tuple[Piece, np.ndarray]]
+    plant: MultibodyPlant, scene_graph: SceneGraph, arms: Sequence[ArmConfig], scene: SceneConfig,
+    placed: list[tuple[Piece, np.ndarray]],
 ) -> tuple[dict[str, ModelInstanceIndex], dict[str, RigidBody]]:
     """Everything the world holds: the two Pandas, the table and the free bodies, with friction set."""
-    instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix()) for arm in cfg.arms}
-    add_table(plant, cfg.scene.table)
+    instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix()) for arm in arms}
+    add_table(plant, scene.table)
     bodies = {}
     for piece, X_WB in placed:
         if isinstance(piece, FreeBody):
@@ -245,18 +249,18 @@ def _populate(
         else:
             from objects.drake import add_piece
 
-            bodies[piece.name] = add_piece(plant, piece, piece.name, friction=cfg.scene.friction)
+            bodies[piece.name] = add_piece(plant, piece, piece.name, friction=scene.friction)
             plant.SetDefaultFloatingBaseBodyPose(bodies[piece.name], RigidTransform(X_WB))
-    set_friction(plant, scene_graph, cfg.scene.friction)
+    set_friction(plant, scene_graph, scene.friction)
     return instances, bodies
 
 
-def piece_sides(cfg: RobotConfig) -> tuple[np.ndarray, np.ndarray]:
+def piece_sides(arms: Sequence[ArmConfig], table: TableConfig) -> tuple[np.ndarray, np.ndarray]:
     """Per arm, the table point in front of it where its piece starts: `SIDE_REACH_M` from the base
     towards the table's centre."""
-    centre = np.asarray(cfg.scene.table.center_xy, dtype=float)
+    centre = np.asarray(table.center_xy, dtype=float)
     sides = []
-    for arm in cfg.arms:
+    for arm in arms:
         base = np.asarray(arm.base.xyz[:2], dtype=float)
         towards = centre - base
         distance = np.linalg.norm(towards)
@@ -264,7 +268,8 @@ def piece_sides(cfg: RobotConfig) -> tuple[np.ndarray, np.ndarray]:
     return sides[0], sides[1]
 
 
-def _place(cfg: RobotConfig, pieces: list[Piece]) -> list[tuple[Piece, np.ndarray]]:
+def _place(pieces: list[Piece], arms: Sequence[ArmConfig], scene: SceneConfig, seed: int
+           ) -> list[tuple[Piece, np.ndarray]]:
     """Start poses: a `FreeBody` brings its own; object pieces are put one on each robot's side by
     `objects.placement.initial_poses`, drawn from the episode seed and `scene.placement_seed`."""
     names = [p.name for p in pieces]
@@ -275,9 +280,9 @@ def _place(cfg: RobotConfig, pieces: list[Piece]) -> list[tuple[Piece, np.ndarra
     if assets:
         from objects.placement import initial_poses
 
-        rng = np.random.default_rng([cfg.seed, cfg.scene.placement_seed])
+        rng = np.random.default_rng([seed, scene.placement_seed])
         drawn = initial_poses(
-            _PieceSet(tuple(assets)), rng, table_top_z=cfg.scene.table.top_z, sides=piece_sides(cfg)
+            _PieceSet(tuple(assets)), rng, table_top_z=scene.table.top_z, sides=piece_sides(arms, scene.table)
         )
         poses = {p.name: X for p, X in zip(assets, drawn)}
     return [(p, p.X_WB if isinstance(p, FreeBody) else poses[p.name]) for p in pieces]

@@ -24,8 +24,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
+from hw.sim.config import CameraConfig
 from hw.types import CameraIntrinsics, Frame
-from runtime.config.schema import CameraConfig
 
 RENDERER = "vtk"
 

@@ -7,7 +7,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import RigidBody, default_model_instance
 
-from runtime.config.schema import TableConfig
+from hw.sim.config import TableConfig
 
 TABLE_BODY = "table"
 TABLE_RGBA = np.array([0.55, 0.45, 0.35, 1.0])

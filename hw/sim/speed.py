@@ -7,17 +7,16 @@ import time
 
 import numpy as np
 
-from hw.sim.backend import Piece, SimBackend
+from hw.sim.backend import SimBackend
 from hw.types import JointCommand
-from runtime.config.schema import RobotConfig
 
 
-def bare_realtime_factor(cfg: RobotConfig, seconds: float, pieces: list[Piece] | None = None) -> float:
+def bare_realtime_factor(backend: SimBackend, seconds: float) -> float:
     """Simulated seconds per wall-clock second while both arms hold their start pose for `seconds` of sim
-    time, a fresh set point sent every control tick (building the plant is not timed)."""
+    time, a fresh set point sent every control tick. `backend` is built, not started (building the
+    plant is not timed); this closes it."""
     if seconds <= 0:
         raise ValueError(f"seconds must be positive (got {seconds})")
-    backend = SimBackend(cfg, pieces)
     try:
         backend.start()
         hold = {arm: JointCommand(backend.read(arm).q.copy(), np.zeros(7)) for arm in backend.arms}

@@ -4,18 +4,16 @@ Every problem found becomes a `ConfigIssue` (file, line, dotted field path, mess
 raised together as one `ConfigError`, before anything starts."""
 from __future__ import annotations
 
-import difflib
-import typing
 from pathlib import Path
 from typing import Any, Iterable
 
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 
-from runtime.config.errors import ConfigError, ConfigIssue
+from runtime.config.errors import ConfigError, ConfigIssue, Loc, describe
 from runtime.config.schema import RobotConfig
+from runtime.config.sections import validate_sections
 from runtime.config.yaml_lines import YamlSyntaxError, load_with_lines, parse_scalar
-
-Loc = tuple[str | int, ...]
+from runtime.registry import beside
 
 
 def load_config(path: str | Path, overrides: Iterable[str] = ()) -> RobotConfig:
@@ -32,6 +30,7 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> RobotConfig:
     if not isinstance(data, dict):
         raise ConfigError([ConfigIssue(file, 1, "", "the top level must be a mapping of sections")])
     _resolve_paths(data, path.parent)
+    anchor_modules(data, path.parent)
     overridden = _apply_overrides(data, overrides, file)
     return validate_config(data, file, lines, overridden)
 
@@ -50,9 +49,7 @@ def validate_config(
     try:
         cfg = RobotConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError([issue(tuple(e["loc"]), _message(e, RobotConfig)) for e in exc.errors()]) from None
-    from runtime.config.sections import validate_sections
-
+        raise ConfigError([issue(tuple(e["loc"]), describe(e, RobotConfig)) for e in exc.errors()]) from None
     cfg, problems = validate_sections(cfg)
     if problems:
         raise ConfigError([issue(loc, msg) for loc, msg in problems])
@@ -74,6 +71,20 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> None:
         value = node[loc[-1]]
         resolve = lambda v: str(base / v) if isinstance(v, str) and not Path(v).is_absolute() else v  # noqa: E731
         node[loc[-1]] = [resolve(v) for v in value] if isinstance(value, list) else resolve(value)
+
+
+def anchor_modules(data: dict[str, Any], folder: Path) -> None:
+    """Module references (a state's `impl`, the affordance service's `policy`) are looked up in the
+    config file's folder first, as relative paths are: `mywave:Wave` with a `mywave.py` beside the config
+    becomes that file's absolute path (`runtime.registry.beside`). A --set value is left to sys.path."""
+    task, services = data.get("task"), data.get("services")
+    states = task.get("states") if isinstance(task, dict) else None
+    for state in states.values() if isinstance(states, dict) else ():
+        if isinstance(state, dict) and isinstance(state.get("impl"), str):
+            state["impl"] = beside(state["impl"], folder)
+    affordance = services.get("affordance") if isinstance(services, dict) else None
+    if isinstance(affordance, dict) and isinstance(affordance.get("policy"), str):
+        affordance["policy"] = beside(affordance["policy"], folder)
 
 
 def _apply_overrides(data: dict[str, Any], overrides: Iterable[str], file: str) -> set[Loc]:
@@ -123,57 +134,3 @@ def _line(lines: dict[Loc, int], loc: Loc) -> int | None:
     return None
 
 
-def _message(err: dict[str, Any], root: type[BaseModel]) -> str:
-    kind = err["type"]
-    loc = tuple(err["loc"])
-    if kind == "extra_forbidden":
-        known = _known_keys(root, loc[:-1])
-        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
-        msg = f"unknown key '{loc[-1]}'"
-        if hint:
-            msg += f" (did you mean '{hint[0]}'?)"
-        if known:
-            msg += f"; allowed keys: {', '.join(known)}"
-        return msg
-    if kind == "missing":
-        return "required field is missing"
-    msg = err["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, ") :]
-    if "input" in err and kind not in ("value_error",) and not isinstance(err["input"], (dict, list)):
-        msg += f" (got {err['input']!r})"
-    return msg
-
-
-def _known_keys(model: type[BaseModel], loc: Loc) -> list[str]:
-    """The field names of the model at `loc`, walking through lists, dicts and optionals."""
-    tp: Any = model
-    for part in loc:
-        tp = _unwrap(tp)
-        if isinstance(part, int) or not (isinstance(tp, type) and issubclass(tp, BaseModel)):
-            args = typing.get_args(tp)
-            tp = args[-1] if args else None
-            continue
-        field = tp.model_fields.get(part)
-        if field is None:
-            return []
-        tp = field.annotation
-    tp = _unwrap(tp)
-    if isinstance(tp, type) and issubclass(tp, BaseModel):
-        return list(tp.model_fields)
-    return []
-
-
-def _unwrap(tp: Any) -> Any:
-    """Strip Optional[...] / Annotated[...] down to the model or container type."""
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is typing.Annotated:
-            tp = typing.get_args(tp)[0]
-            continue
-        if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-            models = [a for a in typing.get_args(tp) if a is not type(None)]
-            if len(models) == 1:
-                tp = models[0]
-                continue
-        return tp

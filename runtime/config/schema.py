@@ -1,114 +1,24 @@
-"""The `robot.yaml` schema. Every model forbids unknown keys; ranges are checked here so that a run never
-starts with a value the robot could not honour."""
+"""The `robot.yaml` schema: the aggregate of the components' own config types (the robot's in `hw.config`,
+the simulator's in `hw.sim.config`, the services' in `runtime.services.config`), plus what only the
+runtime reads: the controller's IK tolerances, the task and the recording. Every model forbids unknown
+keys; ranges are checked where each type is defined, so that a run never starts with a value the robot
+could not honour."""
 from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
-from hw.panda import limits as panda
-from objects.spec import ObjectSpec
+from hw.config import ArmConfig, ArmControlConfig, LimitsConfig, Strict, unique_names
+from hw.sim.config import SceneConfig, SimConfig
 from runtime.services.config import ServicesConfig
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec7 = Annotated[list[float], Field(min_length=7, max_length=7)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 
+class ControllerConfig(ArmControlConfig):
+    """The `controller:` section: the robot's joint-loop settings (rate, gains, watchdog, gripper; the
+    backend takes these), the tolerances of the runtime's own IK and the loop's clock, in one flat
+    section."""
 
-def _unique_names(items: list, what: str) -> list:
-    names = [item.name for item in items]
-    if len(set(names)) != len(names):
-        raise ValueError(f"{what} names must be unique (got {names})")
-    return items
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class Pose(Strict):
-    """A pose as position (m) and roll-pitch-yaw (degrees, fixed axes X then Y then Z)."""
-
-    xyz: Vec3 = [0.0, 0.0, 0.0]
-    rpy_deg: Vec3 = [0.0, 0.0, 0.0]
-
-    def matrix(self) -> np.ndarray:
-        from pydrake.math import RigidTransform, RollPitchYaw
-
-        return RigidTransform(RollPitchYaw(np.radians(self.rpy_deg)), self.xyz).GetAsMatrix4()
-
-
-def _check_joint_range(q: list[float], what: str) -> list[float]:
-    for i, (v, lo, hi) in enumerate(zip(q, panda.Q_MIN, panda.Q_MAX)):
-        if not lo <= v <= hi:
-            raise ValueError(f"{what}: joint {i + 1} = {v:.4f} rad is outside the Panda's range [{lo}, {hi}]")
-    return q
-
-
-class ArmConfig(Strict):
-    name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")]
-    base: Pose
-    q0: Vec7 = list(panda.Q_READY)
-    gripper_width0: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = panda.GRIPPER_WIDTH_MAX
-
-    @field_validator("q0")
-    @classmethod
-    def _q0_in_range(cls, q: list[float]) -> list[float]:
-        return _check_joint_range(q, "initial joint positions")
-
-
-def _bounded(values: list[float], bound: np.ndarray, what: str) -> list[float]:
-    for i, (v, b) in enumerate(zip(values, bound)):
-        if not 0 < v <= b:
-            raise ValueError(f"{what} of joint {i + 1} = {v} must be in (0, {b}] (Panda datasheet)")
-    return values
-
-
-class LimitsConfig(Strict):
-    """Kinematic limits every commanded motion respects. Defaults are the Panda datasheet; values may be
-    lowered (a slower, gentler robot), never raised."""
-
-    velocity: Vec7 = list(panda.DQ_MAX)
-    acceleration: Vec7 = list(panda.DDQ_MAX)
-    jerk: Vec7 = list(panda.DDDQ_MAX)
-    position_margin_rad: Annotated[float, Field(ge=0.0, le=0.2)] = 0.01
-
-    @field_validator("velocity")
-    @classmethod
-    def _v(cls, v: list[float]) -> list[float]:
-        return _bounded(v, panda.DQ_MAX, "velocity limit")
-
-    @field_validator("acceleration")
-    @classmethod
-    def _a(cls, v: list[float]) -> list[float]:
-        return _bounded(v, panda.DDQ_MAX, "acceleration limit")
-
-    @field_validator("jerk")
-    @classmethod
-    def _j(cls, v: list[float]) -> list[float]:
-        return _bounded(v, panda.DDDQ_MAX, "jerk limit")
-
-    def q_min(self) -> np.ndarray:
-        return panda.Q_MIN + self.position_margin_rad
-
-    def q_max(self) -> np.ndarray:
-        return panda.Q_MAX - self.position_margin_rad
-
-
-class GripperConfig(Strict):
-    max_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 70.0
-    speed_mps: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_SPEED_MAX)] = 0.1
-
-
-class ControllerConfig(Strict):
-    rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 500.0
-    # Joint impedance gains of the robot's own joint-level loop (libfranka's example gains).
-    kp: Vec7 = [600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0]
-    kd: Vec7 = [50.0, 50.0, 50.0, 50.0, 30.0, 25.0, 15.0]
-    # A set point older than this is stale: the backend holds the arm where it is.
-    command_timeout_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
-    gripper: GripperConfig = GripperConfig()
     ik_position_tol_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-3
     ik_orientation_tol_deg: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     # Whose clock the control loop keeps. `lockstep` (sim only): the plant waits while a skill computes,
@@ -117,20 +27,6 @@ class ControllerConfig(Strict):
     # their trajectory) while a skill computes: what real arms need, also runnable on the sim.
     # `auto`: lockstep on the sim, realtime on real arms (RobotConfig.clock resolves it).
     clock: Literal["auto", "lockstep", "realtime"] = "auto"
-
-    @field_validator("kp", "kd")
-    @classmethod
-    def _non_negative(cls, v: list[float]) -> list[float]:
-        if any(g < 0 for g in v):
-            raise ValueError("gains must be >= 0")
-        return v
-
-
-class SimConfig(Strict):
-    time_step: Annotated[float, Field(gt=0.0, le=0.01)] = 2e-3
-    contact_approximation: Literal["lagged", "sap", "similar"] = "lagged"
-    # 0 = as fast as possible; 1 = wall-clock paced.
-    realtime_rate: Annotated[float, Field(ge=0.0)] = 0.0
 
 
 class FrankaConfig(Strict):
@@ -149,49 +45,6 @@ class BackendConfig(Strict):
         if self.kind == "franka" and self.franka is None:
             raise ValueError("backend.kind is 'franka' but no backend.franka section gives the robots' hosts")
         return self
-
-
-class CameraConfig(Strict):
-    name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")] = "overhead"
-    position: Vec3 = [0.0, -0.55, 1.25]
-    look_at: Vec3 = [0.0, 0.0, 0.42]
-    width: Annotated[int, Field(ge=16, le=4096)] = 448
-    height: Annotated[int, Field(ge=16, le=4096)] = 448
-    fov_y_deg: Annotated[float, Field(gt=1.0, lt=170.0)] = 55.0
-    depth_range_m: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.1, 3.0]
-
-    @field_validator("depth_range_m")
-    @classmethod
-    def _range(cls, v: list[float]) -> list[float]:
-        if not 0 < v[0] < v[1]:
-            raise ValueError(f"depth range must satisfy 0 < near < far (got {v})")
-        return v
-
-
-class TableConfig(Strict):
-    size: Vec3 = [0.8, 1.6, 0.04]  # m; the table's top is at z = top_z
-    center_xy: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
-    top_z: Annotated[float, Field(ge=0.0, le=1.5)] = 0.0
-
-    @field_validator("size")
-    @classmethod
-    def _size(cls, v: list[float]) -> list[float]:
-        if any(s <= 0 for s in v):
-            raise ValueError("table size must be positive")
-        return v
-
-
-class SceneConfig(Strict):
-    table: TableConfig = TableConfig()
-    friction: Annotated[float, Field(gt=0.0, le=2.0)] = 1.0
-    cameras: list[CameraConfig] = [CameraConfig()]
-    object: ObjectSpec | None = None  # the fractured object on the table; None = an empty table
-    placement_seed: int = 0
-
-    @field_validator("cameras")
-    @classmethod
-    def _unique(cls, v: list[CameraConfig]) -> list[CameraConfig]:
-        return _unique_names(v, "camera")
 
 
 Outcome = Literal["succeeded", "failed", "timed_out"]
@@ -221,6 +74,12 @@ class TaskConfig(Strict):
     initial: str
     states: dict[str, StateConfig]
     max_sim_time_s: Annotated[float, Field(gt=0.0)] = 120.0
+    # Wall-clock seconds one computation of a skill (between two ticks) may take under the lockstep clock
+    # before it is cancelled and its state times out. In lockstep the robot's clock stands still while a
+    # skill computes, so a state's own timeout_s (robot time) cannot end a hung computation, and tying it
+    # to the wall clock would make the episode depend on the machine's speed. Under the realtime clock a
+    # state's timeout_s counts its computations too.
+    compute_timeout_s: Annotated[float, Field(gt=0.0)] = 180.0
 
 
 class RecordingConfig(Strict):
@@ -245,7 +104,7 @@ class RobotConfig(Strict):
     @field_validator("arms")
     @classmethod
     def _arm_names(cls, arms: list[ArmConfig]) -> list[ArmConfig]:
-        return _unique_names(arms, "arm")
+        return unique_names(arms, "arm")
 
     @property
     def clock(self) -> str:

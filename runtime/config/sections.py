@@ -6,22 +6,23 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from runtime.config.schema import RobotConfig
-
-Loc = tuple[str | int, ...]
+from runtime.config.errors import Loc, describe
+from runtime.config.schema import TERMINALS, RobotConfig
+from runtime.registry import ResolveError, resolve_skill
 
 
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
-    from skills.registry import UnknownSkill, resolve
-
     problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg)
     states = {}
     for name, st in cfg.task.states.items():
         loc: Loc = ("task", "states", name)
         try:
-            cls = resolve(st.skill, st.impl)
-        except UnknownSkill as exc:
+            cls = resolve_skill(st.skill, st.impl)
+        except ResolveError as exc:
             problems.append((loc + ("impl",), str(exc)))
+            continue
+        if (why := _truth_problem(cls, st.impl, cfg)) is not None:
+            problems.append((loc + ("impl",), why))
             continue
         typed, errs = _validate(cls.Params, st.params, loc + ("params",))
         problems += errs
@@ -35,6 +36,17 @@ def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, st
         return cfg, problems
     task = cfg.task.model_copy(update={"states": states})
     return cfg.model_copy(update={"task": task}), []
+
+
+BACKENDS_WITH_TRUTH = ("sim",)  # only the simulator knows where the objects are
+
+
+def _truth_problem(cls: Any, impl: str, cfg: RobotConfig) -> str | None:
+    """An implementation that declares it reads the simulator's ground truth (`Skill.uses_truth`, the
+    oracles) needs a backend that has it."""
+    if cls.uses_truth and cfg.backend.kind not in BACKENDS_WITH_TRUTH:
+        return f"'{impl}' uses the simulator's ground truth, which backend '{cfg.backend.kind}' does not have"
+    return None
 
 
 def _timing(cfg: RobotConfig) -> list[tuple[Loc, str]]:
@@ -60,8 +72,6 @@ def _clock(cfg: RobotConfig) -> list[tuple[Loc, str]]:
 
 
 def _task_graph(cfg: RobotConfig) -> list[tuple[Loc, str]]:
-    from runtime.config.schema import TERMINALS
-
     task, problems = cfg.task, []
     known = set(task.states) | set(TERMINALS)
     if task.initial not in task.states:
@@ -77,11 +87,9 @@ def _task_graph(cfg: RobotConfig) -> list[tuple[Loc, str]]:
 
 
 def _validate(model: Any, data: Any, loc: Loc) -> tuple[Any, list[tuple[Loc, str]]]:
-    from runtime.config.loader import _message
-
     if isinstance(data, model):
         return data, []
     try:
         return model.model_validate(data), []
     except ValidationError as exc:
-        return None, [(loc + tuple(e["loc"]), _message(e, model)) for e in exc.errors()]
+        return None, [(loc + tuple(e["loc"]), describe(e, model)) for e in exc.errors()]

@@ -18,10 +18,10 @@ from pathlib import Path
 import zenoh
 
 from runtime.services.config import SERVICE_NAMES, ServicesConfig
-from runtime.services.keys import Keys
-from runtime.services.liveliness import ServiceMonitor
-from runtime.services.rpc import Client
-from runtime.services.zenoh_config import client_config
+from transport.keys import Keys
+from transport.liveliness import ServiceMonitor
+from transport.rpc import Client
+from transport.zenoh_config import client_config
 
 _PROJECT_ROOT = Path(__file__).resolve().parents[2]
 _STOP_GRACE_S = 5.0
@@ -112,7 +112,7 @@ def connect_services(config_path: Path, services: ServicesConfig, *, recording_i
     run_dir = Path(tempfile.mkdtemp(prefix="biassemble-services-")) if run_dir is None else run_dir
     run_dir.mkdir(parents=True, exist_ok=True)
     children: dict[str, subprocess.Popen] = {}
-    with zenoh.open(client_config(services, names)) as session:
+    with zenoh.open(client_config(services.endpoints(names))) as session:
         monitor = ServiceMonitor(session, keys, names)
         try:
             if services.launch == "auto":

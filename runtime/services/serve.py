@@ -1,86 +1,33 @@
-"""`runtime serve perception|affordance robot.yaml`: one service process. It listens on its endpoint,
-holds its liveliness token, serves until SIGTERM/SIGINT and always closes its session and recording."""
+"""`runtime serve perception|affordance robot.yaml [--recording-id ID] [--rrd PATH]`: the command (plugged
+into the runtime CLI by `add_subcommands`), also run as `python -m runtime.services.serve ...`, which is
+how `launch: auto` starts the services. The service itself runs in runtime/services/process.py, imported
+only when a service starts so that the other commands do not load it."""
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 from pathlib import Path
 
-import rerun as rr
-import yaml
-import zenoh
-from pydantic import ValidationError
-
-from models.service import AffordanceService, PolicyLoadError, load_policy
-from perception.service import PerceptionService
-from runtime.services.cli import add_subcommands
-from runtime.services.config import SERVICE_NAMES, ServicesConfig
-from runtime.services.keys import Keys
-from runtime.services.liveliness import declare_alive
-from runtime.services.recording import close_service_recording, open_service_recording
-from runtime.services.rpc import Handler, Server
-from runtime.services.zenoh_config import service_config
+from runtime.services.config import SERVICE_NAMES
 
 
-class ServeError(RuntimeError):
-    pass
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from runtime.services.process import ServeError, serve
 
-
-def load_services_config(config_path: Path) -> ServicesConfig:
-    """The `services:` mapping of a robot.yaml (absent: defaults). Until the runtime's strict loader
-    takes over, the rest of the file is not checked here."""
     try:
-        document = yaml.safe_load(config_path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise ServeError(f"{config_path}: cannot read ({error})") from None
-    if not isinstance(document, dict):
-        raise ServeError(f"{config_path}: the top level must be a mapping")
-    try:
-        return ServicesConfig.model_validate(document.get("services") or {})
-    except ValidationError as error:
-        raise ServeError(f"{config_path}: services: {error}") from None
+        return serve(args.kind, args.config, args.recording_id, args.rrd)
+    except ServeError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
 
 
-def _routes(kind: str, services: ServicesConfig, recording: rr.RecordingStream | None) -> dict[str, Handler]:
-    keys = Keys(services.prefix)
-    if kind == "perception":
-        return PerceptionService(services.perception, recording).routes(keys)
-    try:
-        policy = load_policy(services.affordance.policy, services.affordance.params)
-    except PolicyLoadError as error:
-        raise ServeError(f"services.affordance: {error}") from None
-    return AffordanceService(policy, recording).routes(keys)
-
-
-def serve(kind: str, config_path: Path, recording_id: str | None = None, rrd: Path | None = None) -> int:
-    """Run the `kind` service until told to stop; returns the process exit code."""
-    if kind not in SERVICE_NAMES:
-        raise ServeError(f"unknown service {kind!r}; choose one of {', '.join(SERVICE_NAMES)}")
-    services = load_services_config(config_path)
-    stop = threading.Event()
-    for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda *_: stop.set())
-    recording = open_service_recording(recording_id, rrd)
-    try:
-        routes = _routes(kind, services, recording)
-        endpoint = services.endpoint(kind)
-        try:
-            session = zenoh.open(service_config(services, kind))
-        except zenoh.ZError as error:
-            raise ServeError(f"{kind} service cannot listen on {endpoint} (services.{kind}.endpoint): {error}") from None
-        with session:
-            server = Server(session, routes)
-            token = declare_alive(session, Keys(services.prefix), kind)
-            print(f"{kind} service ready on {endpoint} under '{services.prefix}/{kind}'", flush=True)
-            while not stop.wait(0.2):
-                pass
-            token.undeclare()
-            server.close()
-    finally:
-        close_service_recording(recording)
-    return 0
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="run the perception or the affordance (inference) service")
+    p.add_argument("kind", choices=SERVICE_NAMES)
+    p.add_argument("config", type=Path, help="the robot.yaml whose `services:` section configures it")
+    p.add_argument("--recording-id", default=None, help="join this run's recording (same Rerun recording id)")
+    p.add_argument("--rrd", type=Path, default=None, help="write what the service produced to this .rrd")
+    p.set_defaults(func=_cmd_serve)
 
 
 def main(argv: list[str] | None = None) -> int:

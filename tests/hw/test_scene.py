@@ -7,8 +7,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hw.panda.model import PAD_SPHERES_XZ, add_panda
 from hw.sim.bodies import add_free_body
+from hw.sim.config import TableConfig
 from hw.sim.scene import add_table, set_friction
-from runtime.config.schema import TableConfig
 
 
 def test_friction_reaches_every_proximity_geometry_and_the_table_top_is_at_top_z(sim):

@@ -9,12 +9,13 @@ from hw.panda import limits
 from hw.sim.backend import SimBackend
 from hw.types import GripperCommand, JointCommand
 from runtime.kinematics import Kinematics
+from runtime.registry import make_backend
 
 BOX_XY = (0.0, -0.25)  # on the table under the left arm's ready TCP
 
 
 def started(cfg, pieces=None) -> SimBackend:
-    backend = SimBackend(cfg, pieces)
+    backend = make_backend(cfg, pieces)
     backend.start()
     return backend
 
@@ -149,7 +150,7 @@ def test_camera_frame_has_the_configured_shape_and_labels_the_pieces(sim):
 
 
 def test_bad_commands_are_refused_with_the_reason(sim):
-    backend = SimBackend(sim.robot_config())
+    backend = make_backend(sim.robot_config())
     with pytest.raises(RuntimeError, match="start"):
         backend.read("left")
     backend.start()

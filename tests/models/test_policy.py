@@ -11,7 +11,7 @@ from models.presets import tiny_affordance_config, tiny_shape_config
 from models.train import TrainConfig
 from models.training_jobs import affordance_trainer, shape_trainer
 from perception.observation import Observation, PartCloud
-from skills.policy import Policy, PlanningError
+from models.planner import Policy, PlanningError
 
 CONFIG = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
 
@@ -117,18 +117,19 @@ def test_learned_policy_by_name_in_process_and_behind_the_inference_service(chec
     import yaml
     import zenoh
 
-    from models.service import PolicyLoadError, ServicePolicy, load_policy
+    from models.service import ServicePolicy
+    from runtime.registry import ResolveError, make_policy
     from runtime.services.config import ServicesConfig
-    from runtime.services.keys import Keys
-    from runtime.services.liveliness import ServiceMonitor
-    from runtime.services.rpc import Client
-    from runtime.services.zenoh_config import client_config
+    from transport.keys import Keys
+    from transport.liveliness import ServiceMonitor
+    from transport.rpc import Client
+    from transport.zenoh_config import client_config
 
     obs = _observation()
-    local = load_policy("learned", {"checkpoints": str(checkpoints), "threads": 1})
+    local = make_policy("learned", {"checkpoints": str(checkpoints), "threads": 1})
     expected = local.plan(obs, ("left", "right"), np.random.default_rng(5))
-    with pytest.raises(PolicyLoadError, match="checkpoint"):
-        load_policy("learned", {"checkpoints": str(checkpoints), "checkpoint": 1})
+    with pytest.raises(ResolveError, match="checkpoint"):
+        make_policy("learned", {"checkpoints": str(checkpoints), "checkpoint": 1})
 
     def port() -> int:
         with socket.socket() as s:
@@ -149,7 +150,7 @@ def test_learned_policy_by_name_in_process_and_behind_the_inference_service(chec
     try:
         line = proc.stdout.readline().decode()
         assert "ready" in line, line + proc.stdout.read().decode()[-2000:]
-        with zenoh.open(client_config(config, ("affordance",))) as session:
+        with zenoh.open(client_config(config.endpoints(("affordance",)))) as session:
             keys = Keys(config.prefix)
             monitor = ServiceMonitor(session, keys, ("affordance",))
             assert monitor.wait_alive(10.0, ("affordance",)) == []

@@ -1,29 +1,15 @@
-"""models/service.py in-process: the policy lookup and the service handler on real encoded bytes
-(the over-Zenoh paths are in tests/services/)."""
+"""models/service.py in-process: the service handler on real encoded bytes (the over-Zenoh paths are in
+tests/services/, the policy lookup in tests/runtime/test_registry.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from models.service import AffordanceService, PolicyLoadError, load_policy
+from models.messages import PlanRequest, decode_plan, encode_plan_request
+from models.service import AffordanceService
 from perception.observation import Observation, PartCloud
-from runtime.services.codec import RequestError
-from runtime.services.messages import PlanRequest, decode_plan, encode_plan_request
 from skills.policies.heuristic import HeuristicPolicy
-
-
-def test_policies_by_name_or_dotted_path_with_validated_params():
-    assert isinstance(load_policy("heuristic", {}), HeuristicPolicy)
-    policy = load_policy("skills.policies.heuristic:HeuristicPolicy", {"n_candidates": 2})
-    assert isinstance(policy, HeuristicPolicy) and policy.params.n_candidates == 2
-    with pytest.raises(PolicyLoadError, match="n_candidates"):
-        load_policy("heuristic", {"n_candidates": 0})
-    with pytest.raises(PolicyLoadError, match="cannot import nowhere.at_all:Policy"):
-        load_policy("nowhere.at_all:Policy", {})
-    with pytest.raises(PolicyLoadError, match="not a registered name"):
-        load_policy("learned_v9", {})
-    with pytest.raises(PolicyLoadError, match="is not a skills.policy.Policy subclass"):
-        load_policy("numpy:ndarray", {})
+from transport.codec import RequestError
 
 
 def test_no_plan_is_a_request_error_on_the_plan_field():

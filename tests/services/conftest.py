@@ -14,10 +14,10 @@ import yaml
 import zenoh
 
 from runtime.services.config import ServicesConfig
-from runtime.services.keys import Keys
-from runtime.services.liveliness import ServiceMonitor
-from runtime.services.rpc import Client
-from runtime.services.zenoh_config import client_config
+from transport.keys import Keys
+from transport.liveliness import ServiceMonitor
+from transport.rpc import Client
+from transport.zenoh_config import client_config
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -90,7 +90,7 @@ class ClientSide:
 @pytest.fixture
 def client_session(services_yaml) -> Iterator[ClientSide]:
     _, config = services_yaml
-    with zenoh.open(client_config(config, ("perception", "affordance"))) as session:
+    with zenoh.open(client_config(config.endpoints(("perception", "affordance")))) as session:
         side = ClientSide(session, Keys(config.prefix))
         yield side
         side.monitor.close()

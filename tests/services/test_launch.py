@@ -12,7 +12,7 @@ from models.service import ServicePolicy
 from perception.service import PerceptionClient
 from runtime.services.config import ServicesConfig
 from runtime.services.launch import ServiceStartError, connect_services
-from runtime.services.rpc import ServiceTimeoutError, ServiceUnavailableError
+from transport.rpc import ServiceTimeoutError, ServiceUnavailableError
 
 
 def _external(config: ServicesConfig) -> ServicesConfig:
@@ -88,6 +88,7 @@ def test_a_child_that_dies_at_start_is_reported_with_its_log(services_yaml, tmp_
     config_path, config = services_yaml
     broken = config.model_copy(update={"affordance": config.affordance.model_copy(update={"policy": "nope:Nothing"})})
     config_path.write_text(config_path.read_text().replace("affordance:\n", "affordance:\n    policy: nope:Nothing\n"))
-    with pytest.raises(ServiceStartError, match=r"affordance service exited with code 2[\s\S]*cannot import nope:Nothing"):
+    with pytest.raises(ServiceStartError,
+                       match=r"affordance service exited with code 2[\s\S]*policy 'nope:Nothing': cannot import 'nope'"):
         with connect_services(config_path, broken, run_dir=tmp_path / "run"):
             pass

@@ -4,12 +4,11 @@ import numpy as np
 import pytest
 
 from hw.types import CameraIntrinsics, Frame
+from models.messages import PlanRequest, decode_plan, decode_plan_request, encode_plan, encode_plan_request
+from models.plan import AssemblyPlan, GraspPose
+from perception.messages import OBSERVATION, decode_frame, decode_observation, encode_frame, encode_observation
 from perception.observation import Observation, PartCloud
-from runtime.services.codec import CodecError, encode
-from runtime.services.messages import (OBSERVATION, PlanRequest, decode_frame, decode_observation, decode_plan,
-                                       decode_plan_request, encode_frame, encode_observation, encode_plan,
-                                       encode_plan_request)
-from skills.plan import AssemblyPlan, GraspPose
+from transport.codec import CodecError, encode
 
 
 def make_observation(n: int = 64, seed: int = 0) -> Observation:

@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 import rerun.chunk
 
+from models.messages import PlanRequest, encode_plan_request
 from models.service import ServicePolicy
+from perception.messages import encode_frame
 from perception.service import PerceptionClient
-from runtime.services.codec import encode
-from runtime.services.messages import PlanRequest, encode_frame, encode_plan_request
-from runtime.services.rpc import ServiceError, ServiceTimeoutError, ServiceUnavailableError
 from skills.policies.heuristic import HeuristicPolicy
+from transport.codec import encode
+from transport.rpc import ServiceError, ServiceTimeoutError, ServiceUnavailableError
 
 
 def make_observation(n: int = 256, nan: bool = False):

@@ -10,8 +10,8 @@ from scipy.spatial.transform import Rotation
 
 from runtime.config import ConfigError, load_config
 from runtime.episode import run_episode
-from skills.cap_close import bottle_from_cloud, cap_from_cloud, fit_circle, seating_error
-from skills.registry import resolve
+from runtime.registry import resolve_skill
+from skills.cap_close.upright import bottle_from_cloud, cap_from_cloud, fit_circle, seating_error
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "cap_close.yaml"
@@ -81,7 +81,7 @@ def test_the_config_validates_and_names_its_implementations():
     assert state.skill == "cap_close"
     assert cfg.scene.object.variant == "bottle_cap"
     for impl in ("heuristic", "oracle"):
-        assert resolve("cap_close", impl).impl == impl
+        assert resolve_skill("cap_close", impl).impl == impl
 
 
 @pytest.mark.parametrize("override, field, words", [

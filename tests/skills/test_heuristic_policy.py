@@ -6,7 +6,7 @@ from pydantic import ValidationError
 
 from perception.observation import Observation, PartCloud
 from skills.policies.heuristic import HeuristicParams, HeuristicPolicy, finger_fit
-from skills.policy import PlanningError
+from models.planner import PlanningError
 
 ARMS = ("left", "right")
 

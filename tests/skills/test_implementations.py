@@ -7,35 +7,35 @@ from pathlib import Path
 import pytest
 
 from runtime.config import ConfigError, load_config
+from runtime.registry import ResolveError, resolve_skill
 from skills.align import HeuristicAlign, OracleAlign
 from skills.assemble import OracleAssemble
 from skills.pick import HeuristicPick, OraclePick, ServicePick
-from skills.registry import UnknownSkill, resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_swapping_the_implementation_changes_the_class():
-    assert resolve("pick", "heuristic") is HeuristicPick
-    assert resolve("pick", "oracle") is OraclePick
-    assert resolve("pick", "service") is ServicePick
-    assert resolve("align", "oracle") is OracleAlign and resolve("align", "heuristic") is HeuristicAlign
-    assert resolve("assemble", "oracle") is OracleAssemble
+    assert resolve_skill("pick", "heuristic") is HeuristicPick
+    assert resolve_skill("pick", "oracle") is OraclePick
+    assert resolve_skill("pick", "service") is ServicePick
+    assert resolve_skill("align", "oracle") is OracleAlign and resolve_skill("align", "heuristic") is HeuristicAlign
+    assert resolve_skill("assemble", "oracle") is OracleAssemble
 
 
 def test_config_picks_the_named_implementation():
     for impl, cls in (("heuristic", HeuristicPick), ("oracle", OraclePick)):
         cfg = load_config(ROOT / "robot.yaml", [f"task.states.pick.impl={impl}"])
         st = cfg.task.states["pick"]
-        assert resolve(st.skill, st.impl) is cls
+        assert resolve_skill(st.skill, st.impl) is cls
 
 
 def test_user_implementation_by_import_path():
     cfg = load_config(ROOT / "robot.yaml", ["task.states.pick.impl=skills.pick:OraclePick"])
     st = cfg.task.states["pick"]
-    assert resolve(st.skill, st.impl) is OraclePick
-    with pytest.raises(UnknownSkill, match="implements skill 'align', not 'pick'"):
-        resolve("pick", "skills.align:OracleAlign")
+    assert resolve_skill(st.skill, st.impl) is OraclePick
+    with pytest.raises(ResolveError, match="implements skill 'align', not 'pick'"):
+        resolve_skill("pick", "skills.align:OracleAlign")
 
 
 def test_parameter_typo_is_an_error_naming_the_field():

@@ -10,8 +10,6 @@ import json
 
 import zenoh
 
-from runtime.services.config import ServicesConfig
-
 # A lost service is redialled quickly so a restarted one is reachable again within a fraction of a second.
 _RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}
 
@@ -27,11 +25,11 @@ def _base(listen: list[str], connect: list[str]) -> zenoh.Config:
     return config
 
 
-def service_config(services: ServicesConfig, service: str) -> zenoh.Config:
-    """The session of the `service` process: listens on its endpoint only."""
-    return _base(listen=[services.endpoint(service)], connect=[])
+def service_config(endpoint: str) -> zenoh.Config:
+    """The session of a service process: listens on its endpoint only."""
+    return _base(listen=[endpoint], connect=[])
 
 
-def client_config(services: ServicesConfig, service_names: tuple[str, ...]) -> zenoh.Config:
-    """The runtime's session: dials every listed service, listens nowhere."""
-    return _base(listen=[], connect=[services.endpoint(name) for name in service_names])
+def client_config(endpoints: list[str]) -> zenoh.Config:
+    """A client's session (the runtime's): dials every listed service endpoint, listens nowhere."""
+    return _base(listen=[], connect=list(endpoints))

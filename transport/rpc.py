@@ -7,10 +7,10 @@ from collections.abc import Callable
 
 import zenoh
 
-from runtime.services.codec import RequestError
-from runtime.services.messages import decode_error, encode_error
+from transport.codec import CodecError, RequestError, decode, encode
 
 Handler = Callable[[bytes], bytes]
+ERROR = "error"  # the kind of an error reply: {"field": the bad part of the request, "message": why}
 
 
 class ServiceError(RuntimeError):
@@ -79,3 +79,16 @@ class Client:
             field, message = decode_error(error)
             raise ServiceError(key, field, message)
         raise ServiceUnavailableError(f"{key}: no service answers this key (is it running and reachable?)")
+
+
+def encode_error(field: str, message: str) -> bytes:
+    return encode(ERROR, {"field": field, "message": message})
+
+
+def decode_error(payload: bytes) -> tuple[str, str]:
+    """(field, message) of an error reply; a reply that is not one of ours is reported as it is."""
+    try:
+        body = decode(payload, ERROR).body
+        return str(body.get("field", "")), str(body.get("message", ""))
+    except CodecError:
+        return "", bytes(payload[:500]).decode("utf-8", "replace")

@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from perception.observation import Observation
-from skills.plan import AssemblyPlan
+from models.plan import AssemblyPlan
 
 
 class Policy(ABC):

@@ -6,7 +6,7 @@ import struct
 import numpy as np
 import pytest
 
-from runtime.services.codec import SCHEMA_VERSION, CodecError, decode, encode
+from transport.codec import SCHEMA_VERSION, CodecError, decode, encode
 
 
 def test_arrays_and_records_round_trip_exactly():

@@ -6,7 +6,7 @@ import time
 
 import zenoh
 
-from runtime.services.keys import Keys
+from transport.keys import Keys
 
 
 def declare_alive(session: zenoh.Session, keys: Keys, service: str) -> zenoh.LivelinessToken:
