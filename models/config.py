@@ -17,7 +17,7 @@ class AffordanceServiceConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     endpoint: str = "tcp/127.0.0.1:7448"
-    policy: str = Field("heuristic", description="a registered policy name or a dotted path 'pkg.module:Class'")
+    policy: str = Field("heuristic", description="a registered name, 'pkg.module:Class' or 'path/module.py:Class'")
     params: dict[str, Any] = Field(default_factory=dict, description="validated by the policy's own Params model")
 
     _endpoint = field_validator("endpoint")(check_endpoint)
@@ -26,5 +26,6 @@ class AffordanceServiceConfig(BaseModel):
     @classmethod
     def _policy_name(cls, value: str) -> str:
         if not _POLICY.fullmatch(value):
-            raise ValueError(f"policy {value!r} must be a name like 'heuristic' or a path like 'pkg.module:Class'")
+            raise ValueError(f"policy {value!r} must be a name like 'heuristic', an import path like "
+                             "'pkg.module:Class' or a file like 'path/to/module.py:Class'")
         return value

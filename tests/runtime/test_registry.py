@@ -124,3 +124,19 @@ def test_beside_leaves_what_is_not_in_the_folder(tmp_path):
     assert beside("mine:Thing", tmp_path) == f"{tmp_path.resolve() / 'mine.py'}:Thing"
     assert beside("sub/mine.py:Thing", tmp_path) == f"{tmp_path.resolve() / 'sub' / 'mine.py'}:Thing"
     assert beside("/abs/mine.py:Thing", tmp_path) == "/abs/mine.py:Thing"
+
+
+def test_the_affordance_policy_beside_the_config(tmp_path):
+    policy = textwrap.dedent("""
+        from skills.policies.heuristic import HeuristicPolicy
+
+
+        class Mine(HeuristicPolicy):
+            name = "mine"
+    """)
+    path = config_beside(tmp_path, "default", {"mypolicy.py": policy})
+    path.write_text(path.read_text().replace("impl: \"default\", params: {times: 3}", "impl: default, params: {arms: {}}")
+                    + "services: {launch: inprocess, affordance: {policy: 'mypolicy:Mine'}}\n")
+    cfg = load_config(path)
+    assert cfg.services.affordance.policy == f"{tmp_path.resolve() / 'mypolicy.py'}:Mine"
+    assert type(make_policy(cfg.services.affordance.policy, {})).__name__ == "Mine"
