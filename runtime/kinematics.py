@@ -22,9 +22,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder
 
+from hw.config import ArmConfig
 from hw.panda import limits
 from hw.panda.model import LINKS, add_panda, tcp_frame
-from runtime.config.schema import ArmConfig
 
 IK_MAX_ITERATIONS = 200
 IK_RESTARTS = 6

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
 
-from runtime.config.schema import LimitsConfig
+from hw.config import LimitsConfig
 
 
 class TrajectoryError(RuntimeError):

@@ -98,7 +98,7 @@ def test_drake_inverse_kinematics_solves_where_the_descent_stalls():
     within the tolerances and the joint limits."""
     from pydrake.math import RigidTransform
 
-    from runtime.config.schema import ArmConfig, Pose
+    from hw.config import ArmConfig, Pose
 
     kin = Kinematics([ArmConfig(name="left", base=Pose())])
     rng = np.random.default_rng(1)

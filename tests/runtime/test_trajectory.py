@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hw.config import LimitsConfig
 from hw.panda import limits as panda
-from runtime.config.schema import LimitsConfig
 from runtime.trajectory import JointTrajectory, TrajectoryError
 
 DT = 0.002
