@@ -1,13 +1,14 @@
 """The interface every planner behind the skills implements: heuristic, oracle, learned, or a client of
-the inference service. One call turns what the robot saw into an AssemblyPlan."""
+the inference service. One call turns what the robot saw into an AssemblyPlan. It lives below the skills,
+with the models, because the learned policy and the inference service implement and serve it."""
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
 import numpy as np
 
-from perception.observation import Observation
 from models.plan import AssemblyPlan
+from perception.observation import Observation
 
 
 class Policy(ABC):

@@ -19,11 +19,11 @@ from models.checkpoint import load_state, load_weights, read_manifest
 from models.config_io import from_dict
 from models.encoders.pointnet2 import build_hierarchy, split_hierarchy, transform_hierarchy
 from models.geometry import gripper_rotation
+from models.plan import AssemblyPlan, GraspPose
+from models.planner import Policy, PlanningError
 from models.predictors.affordance import AffordanceConfig, BiAffordance
 from models.predictors.shape_model import ShapeModel, ShapeModelConfig
 from perception.observation import Observation
-from models.plan import AssemblyPlan, GraspPose
-from models.planner import Policy, PlanningError
 
 
 def load_shape_model(directory: Path) -> ShapeModel:

@@ -20,10 +20,10 @@ from typing import Callable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from perception.observation import Observation, PartCloud
-from skills.geometry import rotation_about, rotation_between, unit
 from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
+from perception.observation import Observation, PartCloud
+from skills.geometry import rotation_about, rotation_between, unit
 from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
                          PALM_HALF_Y, assembly_sweep, clear_once_assembled, holds_without_pivot, pregrasp_width)
 

@@ -19,10 +19,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hw.backend import GroundTruth
-from perception.observation import Observation
-from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
+from perception.observation import Observation
+from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_HALF_X,
                          PALM_HALF_Y, hands_collide, holds_without_pivot, points_in_hand, pregrasp_width)
 

@@ -6,12 +6,12 @@ import pytest
 from models.checkpoint import CheckpointError
 from models.data.episodes import EpisodeStore
 from models.data.synthetic import synthetic_cut_box_pairs, synthetic_episode
+from models.planner import Policy, PlanningError
 from models.policy import LearnedPolicy
 from models.presets import tiny_affordance_config, tiny_shape_config
 from models.train import TrainConfig
 from models.training_jobs import affordance_trainer, shape_trainer
 from perception.observation import Observation, PartCloud
-from models.planner import Policy, PlanningError
 
 CONFIG = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
 

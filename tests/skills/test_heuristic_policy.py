@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from models.planner import PlanningError
 from perception.observation import Observation, PartCloud
 from skills.policies.heuristic import HeuristicParams, HeuristicPolicy, finger_fit
-from models.planner import PlanningError
 
 ARMS = ("left", "right")
 
