@@ -30,7 +30,7 @@ from skills.base import Skill
 if TYPE_CHECKING:
     from runtime.config.schema import RobotConfig
 
-IMPORT_PATH_HINT = "(or give an import path 'package.module:Class')"
+_IMPORT_PATH_HINT = "(or give an import path 'package.module:Class')"
 
 
 class ResolveError(ValueError):
@@ -54,7 +54,7 @@ class Registry:
         target = self.builtin.get(name, name)
         if ":" not in target:
             raise ResolveError(f"{subject} is not registered; known: {', '.join(sorted(self.builtin))} "
-                               f"{IMPORT_PATH_HINT}")
+                               f"{_IMPORT_PATH_HINT}")
         module_ref, _, class_name = target.rpartition(":")
         module = _import(subject, module_ref)
         origin = getattr(module, "__file__", None) or module_ref

@@ -55,7 +55,7 @@ def _target(name: str) -> str | None:
 def _imports_of(module: str, path: Path) -> list[Import]:
     tree = ast.parse(path.read_text(), filename=str(path))
     is_package = path.name == "__init__.py"
-    found = []
+    found: dict[tuple[str, int], Import] = {}
     for node in ast.walk(tree):
         names: list[str] = []
         if isinstance(node, ast.Import):
@@ -71,8 +71,8 @@ def _imports_of(module: str, path: Path) -> list[Import]:
         for name in names:
             target = _target(name)
             if target is not None and target != module:
-                found.append(Import(module, target, path, node.lineno))
-    return found
+                found.setdefault((target, node.lineno), Import(module, target, path, node.lineno))
+    return list(found.values())
 
 
 IMPORTS = [imp for module, path in MODULES.items() for imp in _imports_of(module, path)]

@@ -1,1 +1,2 @@
-"""Zenoh service plumbing: configuration, message codec, request/reply, liveliness, launching."""
+"""The services as the runtime runs them: the `services:` section, launching them for a run, the
+`runtime serve` command and the process it runs. The Zenoh plumbing itself is `transport/`."""
