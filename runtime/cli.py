@@ -11,6 +11,7 @@ Exit codes: 0 success, 1 the episode failed or errored, 2 bad configuration or u
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -97,5 +98,15 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+def entry() -> None:
+    """The `runtime` command: `main`, then a prompt exit. Everything that must reach the disk (recording,
+    verdict, services' logs) is closed by the time a command returns; letting the interpreter tear down
+    torch, Drake and VTK afterwards takes another 1-3 s, which would make a stop signal slow to answer."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

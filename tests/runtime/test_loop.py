@@ -14,31 +14,15 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
-import yaml
 
 from runtime.config import load_config
 from runtime.episode import run_episode
 from runtime.recording_reader import load_chunks, scalars
+from tests.fixtures.compute_skill import MOVE_YAML, compute_config
 
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[2]
-MOVE_YAML = REPO / "configs" / "move.yaml"
-COMPUTE = "tests.fixtures.compute_skill:Compute"
-
-
-def compute_config(tmp_path: Path, seconds: float, work: str = "sleep", clock: str = "lockstep",
-                   timeout_s: float = 120.0, **sections) -> Path:
-    """configs/move.yaml's robot with a one-state task: compute for `seconds`, then done."""
-    data = yaml.safe_load(MOVE_YAML.read_text())
-    data["controller"]["clock"] = clock
-    data["task"] = {"initial": "compute", "max_sim_time_s": 600, "states": {"compute": {
-        "skill": "move", "impl": COMPUTE, "params": {"seconds": seconds, "work": work}, "timeout_s": timeout_s,
-        "transitions": {"succeeded": "done", "failed": "fail", "timed_out": "fail"}}}}
-    data.update(sections)
-    path = tmp_path / "compute.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 def start_run(config: Path, out: Path, *overrides: str) -> subprocess.Popen:
