@@ -2,20 +2,59 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 
+class ContactReading:
+    """An arm's estimated external joint torques and its hand's squeeze, worked out on first use.
+
+    In the sim they come from the plant's contact forces, which cost more than the rest of a read and
+    which most ticks nobody asks for; `compute` is called at most once. `known` wraps values a robot
+    reports anyway."""
+
+    __slots__ = ("_compute", "_value")
+
+    def __init__(self, compute: Callable[[], tuple[np.ndarray | None, float | None]]) -> None:
+        self._compute = compute
+        self._value: tuple[np.ndarray | None, float | None] | None = None
+
+    @classmethod
+    def known(cls, tau_ext: np.ndarray | None, gripper_force: float | None) -> "ContactReading":
+        reading = cls(lambda: (tau_ext, gripper_force))
+        reading.value()
+        return reading
+
+    def value(self) -> tuple[np.ndarray | None, float | None]:
+        if self._value is None:
+            self._value = self._compute()
+        return self._value
+
+
+NO_CONTACT_READING = ContactReading.known(None, None)
+
+
 @dataclass(frozen=True)
 class ArmState:
-    """What one arm reports each tick. Joint order is the Panda's q1..q7."""
+    """What one arm reports each tick. Joint order is the Panda's q1..q7. `tau_ext` and `gripper_force`
+    come from `contact`, only when a reader asks for them."""
 
     q: np.ndarray  # (7,) rad
     dq: np.ndarray  # (7,) rad/s
     gripper_width: float  # m, distance between the fingers
     gripper_speed: float  # m/s, rate of change of the width
-    tau_ext: np.ndarray | None = None  # (7,) N*m estimated external torque, where the robot knows it
-    gripper_force: float | None = None  # N, squeezing force the hand applies, where known
+    contact: ContactReading = field(default=NO_CONTACT_READING, repr=False, compare=False)
+
+    @property
+    def tau_ext(self) -> np.ndarray | None:
+        """(7,) N*m estimated external torque, where the robot knows it."""
+        return self.contact.value()[0]
+
+    @property
+    def gripper_force(self) -> float | None:
+        """N, squeezing force the hand applies, where known."""
+        return self.contact.value()[1]
 
 
 @dataclass(frozen=True)
@@ -70,3 +109,15 @@ class Frame:
     X_WC: np.ndarray  # (4, 4)
     labels: np.ndarray | None = None  # (H, W) int32
     label_names: dict[int, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ColourImage:
+    """A colour-only camera image, without depth or labels: what a recording shows of a camera between
+    the frames perception takes (cheaper to render, at a resolution of its own)."""
+
+    camera: str
+    time: float
+    rgb: np.ndarray  # (H, W, 3) uint8
+    intrinsics: CameraIntrinsics
+    X_WC: np.ndarray  # (4, 4), as in `Frame`

@@ -13,6 +13,7 @@ How the real robot is modelled:
 """
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Union
@@ -34,7 +35,7 @@ from hw.sim.camera import CameraRig
 from hw.sim.config import SceneConfig, SimConfig, TableConfig
 from hw.sim.scene import add_table, set_friction
 from hw.sim.truth import SimTruth, body_key
-from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
+from hw.types import ArmHealth, ArmState, ContactReading, Frame, GripperCommand, JointCommand
 
 Piece = Union[FreeBody, Any]  # Any: an objects.PieceAsset (name, visual/collision OBJs, mass properties)
 
@@ -56,6 +57,8 @@ class _ArmChannel:
         self.finger_goal = width0 / 2
         self.finger_target = width0 / 2
         self.max_force = force
+        # What the impedance loop tracks, rewritten in place each tick: [q_set, fingers, dq_set, 0, 0].
+        self.desired_state = np.zeros(2 * (limits.ARM_DOF + 2))
 
 
 class SimBackend(Backend):
@@ -99,6 +102,7 @@ class SimBackend(Backend):
         self._t0 = 0.0
         self._started = False
         self._closed = False
+        self._lock = threading.Lock()  # the plant's context: stepped on the control thread, read by skills
 
     def _set_gains(self, plant) -> None:
         ctrl = self._control
@@ -151,15 +155,21 @@ class SimBackend(Backend):
         instance = self._instance(arm)
         q = self._plant.GetPositions(self._ctx, instance)
         v = self._plant.GetVelocities(self._ctx, instance)
-        contact = self._plant.get_generalized_contact_forces_output_port(instance).Eval(self._ctx)
         return ArmState(
             q=q[:7],
             dq=v[:7],
             gripper_width=float(q[7] + q[8]),
             gripper_speed=float(v[7] + v[8]),
-            tau_ext=np.array(contact[:7]),
-            gripper_force=float(max(0.0, (contact[7] + contact[8]) / 2)),
+            contact=ContactReading(lambda: self._contact(instance)),
         )
+
+    def _contact(self, instance: ModelInstanceIndex) -> tuple[np.ndarray, float]:
+        """External joint torques and finger squeeze from the contact forces of the plant's latest step:
+        the step of the read that asks, as long as it asks before the next tick (the loop's skills do).
+        Under the lock, as a skill's thread may ask while the control thread steps."""
+        with self._lock:
+            contact = self._plant.get_generalized_contact_forces_output_port(instance).Eval(self._ctx)
+        return np.array(contact[:7]), float(max(0.0, (contact[7] + contact[8]) / 2))
 
     def health(self, arm: str) -> ArmHealth:
         self._instance(arm)
@@ -204,17 +214,22 @@ class SimBackend(Backend):
             if not ch.holding and now - ch.last_command_time > self._control.command_timeout_s:
                 ch.holding = True
                 ch.q_set, ch.dq_set = q[:7].copy(), np.zeros(7)
-            ch.finger_target += np.clip(ch.finger_goal - ch.finger_target, -finger_step, finger_step)
+            ch.finger_target += _clamp(ch.finger_goal - ch.finger_target, -finger_step, finger_step)
             lead = ch.max_force / FINGER_KP
-            fingers = np.clip(ch.finger_target, q[7:] - lead, q[7:] + lead)
-            _write(self._desired_ports[arm], np.r_[ch.q_set, fingers, ch.dq_set, 0.0, 0.0])
+            desired = ch.desired_state
+            desired[:7] = ch.q_set
+            desired[7] = _clamp(ch.finger_target, q[7] - lead, q[7] + lead)
+            desired[8] = _clamp(ch.finger_target, q[8] - lead, q[8] + lead)
+            desired[9:16] = ch.dq_set
+            _write(self._desired_ports[arm], desired)
             _write(self._ff_ports[arm], -plant.GetVelocitiesFromArray(instance, tau_g))
 
     def wait_tick(self) -> None:
         if not self._started:
             raise RuntimeError("SimBackend.wait_tick(): call start() first")
-        self._update_inputs()
-        self._simulator.AdvanceTo(self._root.get_time() + self._period)
+        with self._lock:
+            self._update_inputs()
+            self._simulator.AdvanceTo(self._root.get_time() + self._period)
 
     # -- cameras and truth ----------------------------------------------------------------------------
     def cameras(self) -> tuple[str, ...]:
@@ -293,6 +308,11 @@ class _PieceSet:
     """What `initial_poses` reads of an asset: its pieces."""
 
     pieces: tuple
+
+
+def _clamp(value: float, low: float, high: float) -> float:
+    """np.clip's result for one float, without its overhead (it runs several times per tick)."""
+    return min(max(value, low), high)
 
 
 def _write(port_value: FixedInputPortValue, vector: np.ndarray) -> None:
