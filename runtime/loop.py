@@ -13,7 +13,9 @@ recorded, the robot steps, the arms are read. The current skill's body runs on i
 """
 from __future__ import annotations
 
+import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from runtime.controller import Controller
@@ -71,35 +73,36 @@ class ControlLoop:
         t_end = ctl.now + self.max_sim_time_s
         deadline = last_tick = clock()
         try:
-            while machine.end is None and ctl.now < t_end:
-                t0 = clock()
-                timing.tick_wall_s.append(t0 - last_tick)
-                last_tick = t0
-                self.check_faults()
-                self.recorder.set_time(ctl.ticks, ctl.now)
-                ts = clock()
-                if self.realtime:
-                    self._skill_beside_tick()
-                else:
-                    self._skill_in_lockstep()
-                if machine.end is not None:
-                    break
-                te = clock()
-                ctl.update()
-                t1 = clock()
-                if self.scene is not None:
-                    self.scene.tick(ctl)
-                t2 = clock()
-                ctl.step_plant()
-                t3 = clock()
-                ctl.read()
-                t4 = clock()
-                timing.skill_s.append(te - ts)
-                timing.control_s.append((ts - t0) + (t1 - te) + (t4 - t3))
-                timing.record_s.append(t2 - t1)
-                timing.plant_s.append(t3 - t2)
-                if self.realtime:
-                    deadline = _sleep_until(deadline + self.period_s)
+            with _switch_interval(self.period_s / 4 if self.realtime else None):
+                while machine.end is None and ctl.now < t_end:
+                    t0 = clock()
+                    timing.tick_wall_s.append(t0 - last_tick)
+                    last_tick = t0
+                    self.check_faults()
+                    self.recorder.set_time(ctl.ticks, ctl.now)
+                    ts = clock()
+                    if self.realtime:
+                        self._skill_beside_tick()
+                    else:
+                        self._skill_in_lockstep()
+                    if machine.end is not None:
+                        break
+                    te = clock()
+                    ctl.update()
+                    t1 = clock()
+                    if self.scene is not None:
+                        self.scene.tick(ctl)
+                    t2 = clock()
+                    ctl.step_plant()
+                    t3 = clock()
+                    ctl.read()
+                    t4 = clock()
+                    timing.skill_s.append(te - ts)
+                    timing.control_s.append((ts - t0) + (t1 - te) + (t4 - t3))
+                    timing.record_s.append(t2 - t1)
+                    timing.plant_s.append(t3 - t2)
+                    if self.realtime:
+                        deadline = _sleep_until(deadline + self.period_s)
         finally:
             timing.loop_wall_s = clock() - loop_start
             timing.setpoints_sent = ctl.setpoints_sent
@@ -136,6 +139,21 @@ class ControlLoop:
                               f"(liveliness token gone) at t = {self.controller.now:.3f} s"
                               + (f" while the skill was computing {doing}" if doing else "") + "; arms halted")
 
+
+
+@contextmanager
+def _switch_interval(seconds: float | None):
+    """In real time, make the interpreter hand the lock to the control thread within `seconds` of its
+    asking (Python's default is 5 ms: a skill's pure-Python computation would delay ticks that long)."""
+    if seconds is None:
+        yield
+        return
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(min(previous, seconds))
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(previous)
 
 
 def halt(controller: Controller, recorder: Recorder, scene: SceneLogger | None, stop: StopFlag,
