@@ -101,6 +101,10 @@ def format_table(summary: dict) -> str:
     lines.append("")
     lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
                                          or "none"))
+    if "episodes_per_hour" in summary:
+        lines.append(f"throughput: {summary['episodes_per_hour']:.0f} episodes/h with {summary['workers']} worker(s) "
+                     f"({summary['eval_wall_s']:.0f} s in all; episode wall time median "
+                     f"{summary['wall_time_median_s']:.1f} s)")
     return "\n".join(lines)
 
 
@@ -124,11 +128,14 @@ def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out:
     jobs = [(str(config), list(overrides), s, str(out / "episodes")) for s in specs]
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     rows: list[dict] = []
+    t0 = time.perf_counter()
     with mp.get_context("spawn").Pool(workers, maxtasksperchild=4) as pool:
         for row in tqdm(pool.imap_unordered(_run_one, jobs), total=len(jobs), desc=f"eval {split}", unit="ep"):
             rows.append(row)
+    wall_s = time.perf_counter() - t0
     rows.sort(key=lambda r: r["seed"])
-    summary = {"split": split, "config": str(config), "overrides": list(overrides), **summarise(rows)}
+    summary = {"split": split, "config": str(config), "overrides": list(overrides), **summarise(rows),
+               "workers": workers, "eval_wall_s": wall_s, "episodes_per_hour": len(rows) / wall_s * 3600}
     write_results(out, rows, summary)
     return rows, summary
 
