@@ -40,13 +40,15 @@ task:
   # candidate, the gripper x-axis turned 60 deg: 6 candidates in all), align, assemble. Each skill's
   # implementation is swappable: heuristic | oracle | service | a dotted path 'pkg.module:Class'.
   initial: pick
+  success: assembled_paper   # done | assembled_paper | assembled_strict: when the run counts as succeeded
   max_sim_time_s: 40
   states:
     pick:
       skill: pick
       impl: heuristic
-      # A firm grip (the hand's peak is 140 N): at 60 N the pieces turned 20-40 deg in the hand on the carry.
-      params: {grasp_force_n: 120}
+      # The Franka Hand's continuous force (controller.gripper.max_force_n caps every command there; the
+      # hand's 140 N peak is not for holding): at 60 N the pieces turned 20-40 deg in the hand on the carry.
+      params: {grasp_force_n: 70}
       timeout_s: 12
       retries: 5
       transitions: {succeeded: align, failed: fail, timed_out: fail}

@@ -43,6 +43,7 @@ task:
   # until contact (a spiral search if it lands on the rim), released and pressed down.
   # impl: heuristic (camera clouds) | oracle (simulator truth) | a dotted path 'pkg.module:Class'.
   initial: close
+  success: assembled_strict  # the cap seated: within 1 cm and 10 deg of the bottle's axis, no bad contact
   max_sim_time_s: 60
   states:
     close:

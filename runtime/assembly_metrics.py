@@ -92,14 +92,59 @@ def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> Assemb
     return AssemblyMetrics(dp, dq, bad, robots_touch, size, bool(paper), bool(strict))
 
 
-def fill_verdict(verdict, truth: GroundTruth | None, asset, cfg, parts: dict[str, str]) -> None:
-    """Write the metrics and the failed phase (the skill of the failed state) into an episode's Verdict.
-    `parts`: arm -> piece name, as the skills settled it (`TaskState.parts`); empty: the asset's order."""
+def fill_verdict(verdict, truth: GroundTruth | None, asset, cfg, parts: dict[str, str]) -> AssemblyMetrics | None:
+    """Write the metrics and the failed phase (the skill of the failed state) into an episode's Verdict,
+    and return the metrics (None without an object or ground truth). `parts`: arm -> piece name, as the
+    skills settled it (`TaskState.parts`); empty: the asset's order."""
     if verdict.failed_state and verdict.failed_state in cfg.task.states:
         verdict.failed_phase = cfg.task.states[verdict.failed_state].skill
     if truth is None or asset is None or len(asset.pieces) < 2:
-        return
+        return None
     parts = parts or {arm: p.name for arm, p in zip(cfg.arm_names, asset.pieces)}
     m = assembly_metrics(truth, asset, parts)
     verdict.delta_p_m, verdict.delta_q_deg, verdict.bad_contacts = m.delta_p_m, m.delta_q_deg, m.bad_contacts
     verdict.success_paper, verdict.success_strict = m.success_paper, m.success_strict
+    return m
+
+
+def describe_contact(contact: str) -> str:
+    """'right:piece_0-right/panda_link7' (contact_problems' form) -> 'right/panda_link7 on piece_0'."""
+    _, _, bodies = contact.rpartition(":")
+    a, _, b = bodies.partition("-")
+    link, other = (a, b) if "/" in a else (b, a)
+    return f"{link} on {other}"
+
+
+def shortfall(m: AssemblyMetrics, criterion: str) -> str:
+    """Why `m` does not meet `criterion` ('assembled_paper' | 'assembled_strict'), '' if it does."""
+    strict = criterion == "assembled_strict"
+    if (m.success_strict if strict else m.success_paper):
+        return ""
+    dp_max = STRICT_DP_M if strict else PAPER_DP_FRACTION * m.object_size_m
+    dq_max = STRICT_DQ_DEG if strict else PAPER_DQ_DEG
+    why = [f"the pieces are {m.delta_p_m * 100:.1f} cm / {m.delta_q_deg:.1f} deg apart "
+           f"(at most {dp_max * 100:.1f} cm / {dq_max:g} deg)"]
+    contacts = m.bad_contacts if strict else [c for c in m.bad_contacts if ":" in c]
+    if contacts:
+        why.append("bad contact" + ("s" if len(contacts) > 1 else "") + ": "
+                   + ", ".join(describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in contacts))
+    return "; ".join(why)
+
+
+def judge(verdict, m: AssemblyMetrics | None, cfg) -> None:
+    """Hold a verdict that says `succeeded` to the task's success criterion (`task.success`): unless the
+    object is assembled by it, the run failed, in the last state, with the reason saying how far off it is.
+    Without metrics (no ground truth, as on real arms) the reason says the criterion was not measured."""
+    criterion = cfg.task.success
+    if verdict.status != "succeeded" or criterion == "done":
+        return
+    if m is None:  # a backend without ground truth (real arms): reaching `done` is all that is known
+        verdict.reason += f" ({criterion} not measured: the backend has no ground truth)"
+        return
+    why = shortfall(m, criterion)
+    if not why:
+        return
+    last = verdict.transitions[-1]["state"] if verdict.transitions else None
+    verdict.status, verdict.failed_state = "failed", last
+    verdict.failed_phase = cfg.task.states[last].skill if last in cfg.task.states else None
+    verdict.reason = f"not assembled ({criterion}) after {last}: {why}"

@@ -51,6 +51,9 @@ def cmd_run(args) -> int:
     stop.install()
     result = run_episode(cfg, out, stop=stop)
     v = result.verdict
+    if v.delta_p_m is not None:
+        print(f"object {'ASSEMBLED' if v.success_paper else 'NOT assembled'} (paper's metric; strictly: "
+              f"{'yes' if v.success_strict else 'no'}): {v.delta_p_m * 100:.1f} cm / {v.delta_q_deg:.1f} deg apart")
     print(f"task {v.status}: {v.reason}" + (f" (state {v.failed_state})" if v.failed_state else ""))
     if v.delta_p_m is not None:
         yes = {True: "yes", False: "no", None: "-"}

@@ -16,6 +16,7 @@ import rerun as rr
 import yaml
 
 from runtime.config.schema import RobotConfig, StateConfig
+from runtime.assembly_metrics import fill_verdict, judge
 from runtime.controller import Controller
 from runtime.kinematics import Kinematics
 from runtime.loop import ControlLoop, LoopTiming, halt
@@ -103,8 +104,8 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                     timing).run()
         end = machine.end
         if end is None:
-            status, failed_state, reason = "failed", machine.current, \
-                f"episode exceeded task.max_sim_time_s = {cfg.task.max_sim_time_s:g} s"
+            status, failed_state = "failed", machine.current
+            reason = out_of_time(cfg, machine)
         elif end.succeeded:
             status, reason = "succeeded", end.reason
         else:
@@ -135,14 +136,12 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,
                                   time.perf_counter() - wall0)
         if backend is not None and ctx is not None:  # the assembly verdict: runtime/assembly_metrics.py
-            from runtime.assembly_metrics import fill_verdict
-
             try:
-                fill_verdict(verdict, backend.truth(), ctx.task.asset, cfg, ctx.task.parts)
+                judge(verdict, fill_verdict(verdict, backend.truth(), ctx.task.asset, cfg, ctx.task.parts), cfg)
             except Exception:  # noqa: BLE001 - a metric that fails must not lose the verdict
                 recorder.event("computing the assembly metrics failed:\n" + traceback.format_exc(), "ERROR")
-        recorder.event(f"verdict: {status}" + (f" in {failed_state}" if failed_state else "") + f": {reason}",
-                       "INFO" if status == "succeeded" else "ERROR", path="/task/verdict")
+        recorder.event(f"verdict: {verdict.status}" + (f" in {verdict.failed_state}" if verdict.failed_state else "")
+                       + f": {verdict.reason}", "INFO" if verdict.status == "succeeded" else "ERROR", path="/task/verdict")
         recorder.log("/metrics/verdict", rr.TextDocument(f"```json\n{verdict.to_json()}\n```", media_type="text/markdown"))
         verdict.write(run_dir / "verdict.json")
         recorder.close()
@@ -162,6 +161,19 @@ def episode_verdict(status, failed_state, reason, backend, controller, machine, 
                                  "reason": t.reason, "target": t.target} for t in (machine.history if machine else [])],
                    run_dir=str(run_dir), seed=cfg.seed,
                    current_state=machine.current if machine else None)
+
+
+def out_of_time(cfg: RobotConfig, machine: TaskMachine) -> str:
+    """Why an episode ran out of `task.max_sim_time_s`: the state it was in, and what its last attempts
+    ended with (five grasps closing on nothing read very differently from one long, slow align)."""
+    here = [t for t in machine.history if t.state == machine.current][-3:]
+    doing = machine.activity()
+    text = f"episode exceeded task.max_sim_time_s = {cfg.task.max_sim_time_s:g} s in {machine.current}"
+    if doing:
+        text += f" (computing {doing})"
+    if here:
+        text += "; its last attempts: " + "; ".join(f"#{t.attempt} {t.outcome.value}: {t.reason}" for t in here)
+    return text
 
 
 def write_resolved_config(cfg: RobotConfig, run_dir: Path) -> Path:

@@ -83,21 +83,29 @@ def summarise(rows: list[dict]) -> dict:
     def rates(group: list[dict]) -> dict:
         n = len(group)
         return {"episodes": n, "success_paper": sum(r["success_paper"] for r in group) / n if n else 0.0,
-                "success_strict": sum(r["success_strict"] for r in group) / n if n else 0.0}
+                "success_strict": sum(r["success_strict"] for r in group) / n if n else 0.0,
+                "succeeded": sum(r["status"] == "succeeded" for r in group), "failed_phases": failures(group)}
 
-    failures = Counter(r["failed_phase"] or r["status"] for r in rows if r["status"] != "succeeded")
     walls = sorted(r["wall_time"] for r in rows)
     return {"overall": rates(rows), "categories": {c: rates(g) for c, g in sorted(by_category.items())},
-            "failed_phases": dict(failures),
+            "failed_phases": failures(rows),
             "wall_time_median_s": walls[len(walls) // 2] if walls else None}
 
 
+def failures(rows: list[dict]) -> dict[str, int]:
+    """Episodes that did not succeed (by the task's criterion), by the phase that failed them; one without a
+    phase (an error before any state ran) counts under its status. With the successes they add up to all."""
+    return dict(Counter(r["failed_phase"] or r["status"] for r in rows if r["status"] != "succeeded"))
+
+
 def format_table(summary: dict) -> str:
-    lines = [f"{'category':<18}{'episodes':>9}{'paper':>9}{'strict':>9}", "-" * 45]
+    lines = [f"{'category':<18}{'episodes':>9}{'paper':>9}{'strict':>9}{'succeeded':>11}  failed by phase", "-" * 80]
     for name, r in [*summary["categories"].items(), ("ALL", summary["overall"])]:
         if name == "ALL":
-            lines.append("-" * 45)
-        lines.append(f"{name:<18}{r['episodes']:>9}{100 * r['success_paper']:>8.1f}%{100 * r['success_strict']:>8.1f}%")
+            lines.append("-" * 80)
+        failed = ", ".join(f"{k} {v}" for k, v in sorted(r["failed_phases"].items())) or "-"
+        lines.append(f"{name:<18}{r['episodes']:>9}{100 * r['success_paper']:>8.1f}%{100 * r['success_strict']:>8.1f}%"
+                     f"{r['succeeded']:>11}  {failed}")
     lines.append("")
     lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
                                          or "none"))

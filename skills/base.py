@@ -19,9 +19,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Any, ClassVar, Generator
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Generator
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
+
+from hw.panda import limits as panda
 
 if TYPE_CHECKING:
     from runtime.config.schema import RobotConfig
@@ -49,6 +51,15 @@ class Result:
 
 
 Run = Generator[None, None, Result]
+
+
+class GripperForceLimit:
+    """Marks a parameter that becomes a gripper command's force: the config loader checks it against
+    `controller.gripper.max_force_n`, which caps every gripper command (runtime/config/sections.py)."""
+
+
+# A force (N) a skill commands the gripper to squeeze with.
+GripperForceN = Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX), GripperForceLimit]
 
 
 class SkillParams(BaseModel):

@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 
 from hw.config import Pose
 from hw.panda import limits as panda
-from skills.base import Result, Run, Skill, SkillParams
+from skills.base import GripperForceN, Result, Run, Skill, SkillParams
 from skills.motion import move_grippers, move_joints
 
 
@@ -17,7 +17,7 @@ class ArmGoal(SkillParams):
     named: Literal["ready", "initial"] | None = None
     tcp: Pose | None = None  # world-frame TCP pose
     gripper: Literal["open", "close"] | Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] | None = None
-    gripper_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] | None = None
+    gripper_force_n: GripperForceN | None = None
 
     @model_validator(mode="after")
     def _one_motion(self) -> "ArmGoal":

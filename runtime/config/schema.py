@@ -73,6 +73,10 @@ class StateConfig(Strict):
 class TaskConfig(Strict):
     initial: str
     states: dict[str, StateConfig]
+    # When the task counts as succeeded: `done` (the state machine reached `done`), or reaching `done` with
+    # the object assembled by the paper's metric (`assembled_paper`) or strictly (`assembled_strict`;
+    # runtime/assembly_metrics.py). A run whose criterion does not hold is `failed`, whatever its skills said.
+    success: Literal["done", "assembled_paper", "assembled_strict"] = "done"
     max_sim_time_s: Annotated[float, Field(gt=0.0)] = 120.0
     # Wall-clock seconds one computation of a skill (between two ticks) may take under the lockstep clock
     # before it is cancelled and its state times out. In lockstep the robot's clock stands still while a
@@ -87,6 +91,9 @@ class RecordingConfig(Strict):
     out_dir: str = "runs"
     application_id: str = "biassemble"
     camera_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 0.5  # plus every frame perception takes
+    # The recording's own camera images (at camera_hz): colour only, at this fraction of the camera's
+    # resolution; the frames perception takes are recorded whole (colour, depth, labels).
+    camera_scale: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
     scene_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 50.0
 
 

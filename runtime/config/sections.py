@@ -12,7 +12,7 @@ from runtime.registry import ResolveError, resolve_skill
 
 
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
-    problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg)
+    problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg) + _success(cfg)
     states = {}
     for name, st in cfg.task.states.items():
         loc: Loc = ("task", "states", name)
@@ -27,6 +27,7 @@ def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, st
         typed, errs = _validate(cls.Params, st.params, loc + ("params",))
         problems += errs
         if typed is not None:
+            problems += _gripper_forces(typed, loc + ("params",), cfg)
             typed = cls.check_params(typed, cfg)
             if isinstance(typed, str):
                 problems.append((loc + ("params",), typed))
@@ -60,6 +61,41 @@ def _timing(cfg: RobotConfig) -> list[tuple[Loc, str]]:
         return [(("backend", "sim", "time_step"),
                  f"the controller period 1/{cfg.controller.rate_hz:g} Hz = {period * 1e3:g} ms must be a whole "
                  f"multiple of the plant step {step * 1e3:g} ms")]
+    return []
+
+
+def _gripper_forces(params: Any, loc: Loc, cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """A skill's gripper force above `controller.gripper.max_force_n` would be capped there without a word:
+    the config says what runs, so it is an error naming both (parameters marked `GripperForceN`)."""
+    from pydantic import BaseModel
+
+    from skills.base import GripperForceLimit
+
+    cap, problems = cfg.controller.gripper.max_force_n, []
+    if isinstance(params, BaseModel):
+        for name, spec in type(params).model_fields.items():
+            value = getattr(params, name)
+            marked = GripperForceLimit in spec.metadata or any(
+                GripperForceLimit in getattr(a, "__metadata__", ()) for a in getattr(spec.annotation, "__args__", ()))
+            if marked and value is not None and value > cap:
+                problems.append((loc + (name,), f"{value:g} N is above controller.gripper.max_force_n = {cap:g} N, "
+                                 "which caps every gripper command; lower this or raise that (the Franka Hand holds "
+                                 "70 N continuously, 140 N at peak)"))
+            else:
+                problems += _gripper_forces(value, loc + (name,), cfg)
+    elif isinstance(params, dict):
+        for key, value in params.items():
+            problems += _gripper_forces(value, loc + (key,), cfg)
+    return problems
+
+
+def _success(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """An assembly criterion needs an object to assemble."""
+    if not cfg.task.success.startswith("assembled"):
+        return []
+    if cfg.scene.object is None:
+        return [(("task", "success"), f"'{cfg.task.success}' judges an assembled object, but the scene has none "
+                 "(scene.object): use done")]
     return []
 
 

@@ -32,7 +32,7 @@ from pydantic import Field
 
 from hw.panda import limits as panda
 from models.planner import PlanningError
-from skills.base import Result, Run, Skill, SkillParams
+from skills.base import GripperForceN, Result, Run, Skill, SkillParams
 from skills.cap_close.grasps import YAWS_DEG, bottle_grasps, cap_grasps
 from skills.cap_close.insertion import descend, release_and_press, spiral
 from skills.cap_close.upright import SEATED_TOP_ABOVE_RIM_M, Upright
@@ -57,8 +57,8 @@ class CapCloseParams(SkillParams):
     neck_keepout_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.05  # grasp at least this far below the rim
     cap_grip_below_top_m: Annotated[float, Field(ge=0.0, le=0.03)] = 0.008
     pregrasp_m: Annotated[float, Field(ge=0.03, le=0.3)] = 0.10
-    grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 60.0
-    cap_grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 40.0
+    grasp_force_n: GripperForceN = 60.0
+    cap_grasp_force_n: GripperForceN = 40.0
     min_finger_gap_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005
     hover_m: Annotated[float, Field(ge=0.02, le=0.4)] = 0.10  # cap wait height above the rim
     approach_m: Annotated[float, Field(ge=0.005, le=0.1)] = 0.025  # the cap starts this far above seated

@@ -28,7 +28,7 @@ from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
-from skills.base import Result, Run, Skill, SkillParams
+from skills.base import GripperForceN, Result, Run, Skill, SkillParams
 from skills.geometry import inverse, translated
 from skills.hand import pregrasp_width
 from skills.motion import close_grippers, move_grippers, move_joints, move_until_blocked, solve_ik_within_limits
@@ -41,7 +41,7 @@ from skills.piece_poses import register_on_table
 class PickParams(SkillParams):
     pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
     lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
-    grasp_force_n: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_FORCE_MAX)] = 60.0
+    grasp_force_n: GripperForceN = 60.0
     min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
     max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
     settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3

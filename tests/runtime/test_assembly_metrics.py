@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
 from hw.backend import Contact, GroundTruth
-from runtime.assembly_metrics import assembly_metrics, contact_problems, object_size
+from runtime.assembly_metrics import AssemblyMetrics, assembly_metrics, contact_problems, judge, object_size
 from skills.geometry import pose_error as relative_error
 
 PARTS = {"left": "piece_0", "right": "piece_1"}
@@ -112,3 +113,43 @@ def test_a_cap_turned_about_the_neck_axis_is_still_seated():
     assert abs(tilted.delta_q_deg - 12) < 1e-6 and not tilted.success_strict
     fractured = assembly_metrics(_KnownTruth({"piece_0": _pose(), "piece_1": _pose((0, 0, 170))}, []), _asset(), parts)
     assert abs(fractured.delta_q_deg - 170) < 1e-6
+
+
+def _verdict(status: str = "succeeded"):
+    from runtime.verdict import Verdict
+
+    return Verdict(status=status, failed_state=None, reason="contact felt", sim_time=18.8, wall_time=30.0,
+                   transitions=[{"state": "pick"}, {"state": "align"}, {"state": "assemble"}])
+
+
+def _cfg(success: str):
+    from runtime.config import load_config
+
+    return load_config(Path(__file__).resolve().parents[2] / "robot.yaml", [f"task.success={success}"])
+
+
+def test_a_run_that_does_not_assemble_fails_in_its_last_state_saying_how_far_off():
+    """seed 0's outcome: 11.6 cm / 33 deg apart, right/panda_link7 on piece_0: the skills said succeeded."""
+    m = AssemblyMetrics(0.116, 33.0, ["right:piece_0-right/panda_link7"], object_size_m=0.19)
+    v = _verdict()
+    judge(v, m, _cfg("assembled_paper"))
+    assert v.status == "failed" and v.failed_state == "assemble" and v.failed_phase == "assemble"
+    assert "11.6 cm / 33.0 deg apart" in v.reason and "right/panda_link7 on piece_0" in v.reason
+    assert "at most 9.5 cm / 30 deg" in v.reason
+
+
+def test_the_criterion_decides_which_metric_counts():
+    loose = AssemblyMetrics(0.03, 5.0, [], object_size_m=0.19, success_paper=True, success_strict=False)
+    paper, strict, done = _verdict(), _verdict(), _verdict()
+    judge(paper, loose, _cfg("assembled_paper"))
+    judge(strict, loose, _cfg("assembled_strict"))
+    judge(done, None, _cfg("done"))
+    assert paper.status == "succeeded" and done.status == "succeeded"
+    assert strict.status == "failed" and "3.0 cm / 5.0 deg apart (at most 1.0 cm / 10 deg)" in strict.reason
+
+
+def test_a_failed_run_keeps_its_own_reason():
+    v = _verdict("failed")
+    v.reason = "no grasp"
+    judge(v, AssemblyMetrics(0.3, 80.0, [], object_size_m=0.19), _cfg("assembled_paper"))
+    assert v.reason == "no grasp"

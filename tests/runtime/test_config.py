@@ -145,3 +145,21 @@ def test_mesh_paths_are_relative_to_the_config_file(robot_yaml, tmp_path):
     assert [Path(f) for f in cfg.scene.object.piece_files] == [tmp_path / "meshes/a.obj", tmp_path / "meshes/b.obj"]
     cfg = load_config(p, ["scene.object={file: whole.obj}"])
     assert Path(cfg.scene.object.file) == Path("whole.obj")
+
+
+def test_a_gripper_force_above_the_controllers_cap_names_both_fields(robot_yaml):
+    line, path, msg = issue_of(robot_yaml, ["task.states.pick.params.grasp_force_n=120"])
+    assert path == "task.states.pick.params.grasp_force_n" and "controller.gripper.max_force_n = 70 N" in msg
+    load_config(robot_yaml, ["task.states.pick.params.grasp_force_n=120", "controller.gripper.max_force_n=140"])
+
+
+def test_an_assembly_success_criterion_needs_an_object_and_ground_truth(root):
+    _, path, msg = issue_of(root / "configs" / "move.yaml", ["task.success=assembled_paper"])
+    assert path == "task.success" and "scene.object" in msg
+
+
+def test_lockstep_is_refused_on_real_arms(robot_yaml):
+    hosts = "backend.franka={hosts: {left: 172.16.0.2, right: 172.16.0.3}}"
+    with pytest.raises(ConfigError) as err:
+        load_config(robot_yaml, ["backend.kind=franka", hosts, "controller.clock=lockstep"])
+    assert any(i.path == "controller.clock" for i in err.value.issues)

@@ -29,10 +29,14 @@ def test_summary_table_and_result_files(tmp_path):
     rows = [_row(0, "Mug", True, True, None), _row(1, "Mug", True, False, None),
             _row(2, "Bowl", False, False, "pick"), _row(3, "Bowl", False, False, "assemble")]
     summary = summarise(rows)
-    assert summary["categories"]["Mug"] == {"episodes": 2, "success_paper": 1.0, "success_strict": 0.5}
+    assert summary["categories"]["Mug"] == {"episodes": 2, "success_paper": 1.0, "success_strict": 0.5,
+                                            "succeeded": 2, "failed_phases": {}}
     assert summary["categories"]["Bowl"]["success_paper"] == 0.0
-    assert summary["overall"] == {"episodes": 4, "success_paper": 0.5, "success_strict": 0.25}
+    assert summary["categories"]["Bowl"]["failed_phases"] == {"pick": 1, "assemble": 1}
+    assert summary["overall"]["episodes"] == 4 and summary["overall"]["success_paper"] == 0.5
     assert summary["failed_phases"] == {"pick": 1, "assemble": 1}
+    for r in [*summary["categories"].values(), summary["overall"]]:  # every episode accounted for
+        assert r["succeeded"] + sum(r["failed_phases"].values()) == r["episodes"]
     table = format_table(summary)
     assert "Mug" in table and " 50.0%" in table and "25.0%" in table and "pick: 1" in table
     write_results(tmp_path, rows, summary)
