@@ -49,7 +49,9 @@ def cmd_run(args) -> int:
     out = args.out or Path(cfg.recording.out_dir)
     stop = StopFlag()
     stop.install()
-    result = run_episode(cfg, out, stop=stop)
+    print(f"running {args.config} (seed {cfg.seed}, backend {cfg.backend.kind}, clock {cfg.clock}); "
+          "Ctrl-C stops it", flush=True)
+    result = run_episode(cfg, out, stop=stop, progress=lambda line: print(line, flush=True))
     v = result.verdict
     if v.delta_p_m is not None:
         print(f"object {'ASSEMBLED' if v.success_paper else 'NOT assembled'} (paper's metric; strictly: "

@@ -10,6 +10,7 @@ import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import rerun as rr
@@ -25,7 +26,7 @@ from runtime.registry import make_backend, resolve_skill
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
 from runtime.stop import Interrupted, StopFlag
-from runtime.task import TaskMachine
+from runtime.task import TaskMachine, Transition
 from runtime.task_log import TaskLog
 from runtime.verdict import Verdict
 from skills.context import SkillContext
@@ -48,7 +49,9 @@ def new_run_dir(out_dir: Path, seed: int) -> Path:
 
 
 def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
-                stop: StopFlag | None = None) -> EpisodeResult:
+                stop: StopFlag | None = None, progress: Callable[[str], None] | None = None) -> EpisodeResult:
+    """One episode into `run_dir` (default: a new folder under `out_dir`). `progress`, if given, gets one
+    line per state transition as it happens (what `runtime run` prints)."""
     run_dir = run_dir or new_run_dir(out_dir, cfg.seed)
     config_path = write_resolved_config(cfg, run_dir)
     recording_id = str(uuid.uuid4())
@@ -98,7 +101,14 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             provisional.current_state = name
             provisional.write(run_dir / "verdict.json")
 
-        machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, task_log.transition, on_enter,
+        def on_transition(tr: Transition) -> None:
+            task_log.transition(tr)
+            if progress is not None:
+                retry = f" (attempt {tr.attempt + 1})" if tr.attempt else ""
+                progress(f"[{tr.time:7.2f} s] {tr.state}{retry} -> {tr.target}: {tr.outcome.value}"
+                         + (f": {tr.reason}" if tr.reason else ""))
+
+        machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, on_transition, on_enter,
                               on_worker=controller.grant, realtime=cfg.clock == "realtime")
         ControlLoop(cfg.clock, controller, machine, recorder, scene, services, stop, cfg.task.max_sim_time_s,
                     timing).run()
