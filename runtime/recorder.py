@@ -1,14 +1,20 @@
 """The run's Rerun recording: one `.rrd` per run, timelines `sim_time` and `step`.
 
-Per-tick signals (joints, link and object poses) are buffered and sent as columns (`send_columns`) a
-few times per simulated second: logging each value on its own costs 20-50 us a call (STACK.md), which
-would be most of the controller's budget. Events and images are logged as they happen. `close()`
-flushes everything, so a failed or interrupted run still leaves a complete, readable file.
+Per-tick signals (joints, link and object poses) are buffered and sent as columns (`send_columns`)
+every `flush_every` ticks: logging each value on its own costs 20-50 us a call (STACK.md), which would
+be most of the controller's budget, and each column send has a fixed cost of its own. Events and images
+are logged as they happen. `close()` flushes everything, so a failed or interrupted run still leaves a
+complete, readable file.
+
+Two threads may log at once (the control loop ticks while a skill computes on its worker thread): the
+buffers are kept under one lock, and as Rerun's time is per thread, everything logged as it happens is
+stamped on the calling thread with the time of the latest `set_time`.
 
 Entity paths: `/world/...` (3D: robots, table, objects, cameras), `/joints/<arm>/...` (plots),
 `/task/...` (state machine), `/metrics/...` (verdict)."""
 from __future__ import annotations
 
+import threading
 from collections import defaultdict
 from pathlib import Path
 
@@ -17,7 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.spatial.transform import Rotation
 
-from hw.types import Frame
+from hw.types import ColourImage, Frame
 
 JOINT_NAMES = [f"q{i}" for i in range(1, 8)]
 LEVEL = {"INFO": rr.TextLogLevel.INFO, "WARN": rr.TextLogLevel.WARN, "ERROR": rr.TextLogLevel.ERROR,
@@ -45,7 +51,7 @@ def quat_xyzw(R: np.ndarray) -> np.ndarray:
 
 class Recorder:
     def __init__(self, path: Path | None, application_id: str, recording_id: str,
-                 arms: tuple[str, ...], cameras: list[str], flush_every: int = 250):
+                 arms: tuple[str, ...], cameras: list[str], flush_every: int = 1000):
         self.path = path
         self.recording_id = recording_id
         self.enabled = path is not None
@@ -57,6 +63,8 @@ class Recorder:
         self._groups: dict[str, tuple[list[tuple[str, int]], tuple[list, list, list]]] = {}
         self._poses: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
         self._pending = 0
+        self._lock = threading.Lock()
+        self._last_image_time: dict[str, float] = {}
         self.rec: rr.RecordingStream | None = None
         if self.enabled:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -72,48 +80,68 @@ class Recorder:
 
     # --- time ------------------------------------------------------------------------------------
     def set_time(self, step: int, sim_time: float) -> None:
-        self.step, self.sim_time = step, sim_time
-        if self.rec is not None:
-            self.rec.set_time("step", sequence=step)
-            self.rec.set_time("sim_time", duration=sim_time)
+        """The time of what is logged from now on, on any thread (buffered rows carry it; what is logged
+        as it happens is stamped with it when logged)."""
+        with self._lock:
+            self.step, self.sim_time = step, sim_time
+
+    def _stamp(self) -> None:
+        """Set Rerun's time on the calling thread (it keeps one per thread). Call under the lock."""
+        self.rec.set_time("step", sequence=self.step)
+        self.rec.set_time("sim_time", duration=self.sim_time)
+
+    def last_image_time(self, camera: str) -> float:
+        """Sim time of the latest image logged for `camera` (-inf if none yet)."""
+        return self._last_image_time.get(camera, -np.inf)
 
     # --- buffered per-tick signals -------------------------------------------------------------
     def scalars(self, path: str, values: np.ndarray | float) -> None:
         if not self.enabled:
             return
-        steps, times, rows = self._series[path]
-        steps.append(self.step)
-        times.append(self.sim_time)
-        rows.append(np.atleast_1d(np.asarray(values, dtype=float)).copy())
+        row = np.atleast_1d(np.asarray(values, dtype=float)).copy()
+        with self._lock:
+            steps, times, rows = self._series[path]
+            steps.append(self.step)
+            times.append(self.sim_time)
+            rows.append(row)
 
     def series_group(self, name: str, parts: list[tuple[str, int]]) -> None:
         """Declare a row layout: `parts` are (entity path, number of values) in row order."""
-        self._groups[name] = (parts, ([], [], []))
+        with self._lock:
+            self._groups[name] = (parts, ([], [], []))
 
     def group_row(self, name: str, row: np.ndarray) -> None:
         """One tick's values for all the entities of a group, in one call (the per-tick hot path)."""
         if not self.enabled:
             return
-        steps, times, rows = self._groups[name][1]
-        steps.append(self.step)
-        times.append(self.sim_time)
-        rows.append(row)
+        with self._lock:
+            steps, times, rows = self._groups[name][1]
+            steps.append(self.step)
+            times.append(self.sim_time)
+            rows.append(row)
 
     def pose(self, path: str, X: np.ndarray) -> None:
         if not self.enabled:
             return
-        steps, times, ts, rs = self._poses[path]
-        steps.append(self.step)
-        times.append(self.sim_time)
-        ts.append(X[:3, 3].copy())
-        rs.append(X[:3, :3].copy())  # converted to quaternions in one batch at flush
+        translation, rotation = X[:3, 3].copy(), X[:3, :3].copy()  # quaternions in one batch at flush
+        with self._lock:
+            steps, times, ts, rs = self._poses[path]
+            steps.append(self.step)
+            times.append(self.sim_time)
+            ts.append(translation)
+            rs.append(rotation)
 
     def tick_done(self) -> None:
-        self._pending += 1
-        if self._pending >= self.flush_every:
-            self.flush()
+        with self._lock:
+            self._pending += 1
+            if self._pending >= self.flush_every:
+                self._flush()
 
     def flush(self) -> None:
+        with self._lock:
+            self._flush()
+
+    def _flush(self) -> None:
         self._pending = 0
         if self.rec is None:
             return
@@ -143,29 +171,45 @@ class Recorder:
 
     # --- things logged when they happen -------------------------------------------------------
     def log(self, path: str, archetype, static: bool = False) -> None:
-        if self.rec is not None:
+        with self._lock:
+            if self.rec is None:
+                return
+            if not static:
+                self._stamp()
             self.rec.log(path, archetype, static=static)
 
     def event(self, text: str, level: str = "INFO", path: str = "/task/events") -> None:
         self.log(path, rr.TextLog(text, level=LEVEL.get(level, rr.TextLogLevel.INFO)))
 
-    def image(self, frame: Frame) -> None:
-        if self.rec is None:
+    def image(self, frame: Frame | ColourImage) -> None:
+        """A camera image with its pose and intrinsics; a `Frame` also brings depth and labels."""
+        if not self.enabled:
             return
         base = f"/world/cameras/{frame.camera}"
         k = frame.intrinsics
-        self.rec.log(base, rr.Transform3D(translation=frame.X_WC[:3, 3], quaternion=quat_xyzw(frame.X_WC[:3, :3])))
-        self.rec.log(base, rr.Pinhole(image_from_camera=k.matrix(), resolution=[k.width, k.height]))
-        self.rec.log(f"{base}/rgb", rr.Image(frame.rgb).compress(jpeg_quality=85))
-        depth = np.where(np.isfinite(frame.depth), frame.depth, 0.0).astype(np.float32)
-        self.rec.log(f"{base}/depth", rr.DepthImage(depth, meter=1.0))
-        if frame.labels is not None:
-            self.rec.log(f"{base}/labels", rr.SegmentationImage(frame.labels.astype(np.uint16)))
+        archetypes = [
+            (base, rr.Transform3D(translation=frame.X_WC[:3, 3], quaternion=quat_xyzw(frame.X_WC[:3, :3]))),
+            (base, rr.Pinhole(image_from_camera=k.matrix(), resolution=[k.width, k.height])),
+            (f"{base}/rgb", rr.Image(frame.rgb).compress(jpeg_quality=85)),
+        ]
+        if isinstance(frame, Frame):
+            depth = np.where(np.isfinite(frame.depth), frame.depth, 0.0).astype(np.float32)
+            archetypes.append((f"{base}/depth", rr.DepthImage(depth, meter=1.0)))
+            if frame.labels is not None:
+                archetypes.append((f"{base}/labels", rr.SegmentationImage(frame.labels.astype(np.uint16))))
+        with self._lock:
+            if self.rec is None:
+                return
+            self._stamp()
+            for path, archetype in archetypes:
+                self.rec.log(path, archetype)
+            self._last_image_time[frame.camera] = self.sim_time
 
     def close(self) -> None:
-        if self.rec is None:
-            return
-        self.flush()
-        self.rec.flush()
-        self.rec.disconnect()
-        self.rec = None
+        with self._lock:
+            if self.rec is None:
+                return
+            self._flush()
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None

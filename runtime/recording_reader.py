@@ -33,16 +33,28 @@ def scalars(chunks: list, entity: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 def texts(chunks: list, entity: str) -> list[str]:
     """The texts logged to `entity` (TextLog / TextDocument), in step order."""
-    rows: list[tuple[int, str]] = []
+    return [text for _, _, text in timed_texts(chunks, entity)]
+
+
+def timed_texts(chunks: list, entity: str) -> list[tuple[int | None, float | None, str]]:
+    """(step, sim_time in s, text) of each text logged to `entity`, in step order; None where the text
+    was logged without that timeline (static, or before any time was set on its thread)."""
+    rows: list[tuple[int | None, float | None, str]] = []
     for c in chunks:
         if c.entity_path != entity:
             continue
         rb = c.to_record_batch()
-        steps = rb.column("step").to_pylist() if "step" in rb.schema.names else [0] * rb.num_rows
+        steps = _column(rb, "step", lambda col: col.to_pylist())
+        times = _column(rb, "sim_time", lambda col: [None if ns is None else ns / 1e9
+                                                      for ns in col.cast("int64").to_pylist()])
         for name in rb.schema.names:
             if name.endswith(":text"):
-                for step, t in zip(steps, rb.column(name).to_pylist()):
+                for step, time, t in zip(steps, times, rb.column(name).to_pylist()):
                     for text in t if isinstance(t, list) else [t]:
-                        rows.append((step or 0, str(text)))
-    rows.sort(key=lambda r: r[0])
-    return [t for _, t in rows]
+                        rows.append((step, time, str(text)))
+    rows.sort(key=lambda r: r[0] or 0)
+    return rows
+
+
+def _column(rb, name: str, convert) -> list:
+    return convert(rb.column(name)) if name in rb.schema.names else [None] * rb.num_rows

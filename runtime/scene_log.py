@@ -1,7 +1,8 @@
 """What the episode logs each tick: joints (every tick), robot links and objects in 3D (at
-`recording.scene_hz`), camera images (at `recording.camera_hz`). Robots are drawn from the measured
-joints through the kinematic model, so the same code draws a real robot; objects come from the
-simulator's ground truth where there is one."""
+`recording.scene_hz`), camera images (at `recording.camera_hz`: after a first whole frame of each
+camera, colour only at `recording.camera_scale` of its resolution, and none where a perception frame
+of that camera was recorded within the period). Robots are drawn from the measured joints through the kinematic model, so the same code draws a
+real robot; objects come from the simulator's ground truth where there is one."""
 from __future__ import annotations
 
 import numpy as np
@@ -24,6 +25,8 @@ class SceneLogger:
         rate = cfg.controller.rate_hz
         self.scene_every = max(1, round(rate / cfg.recording.scene_hz))
         self.camera_every = max(1, round(rate / cfg.recording.camera_hz))
+        self.camera_period_s = self.camera_every / rate
+        self.camera_scale = cfg.recording.camera_scale
         for arm in cfg.arm_names:
             recorder.series_group(arm, [(f"/joints/{arm}/q/measured", 7), (f"/joints/{arm}/q/commanded", 7),
                                         (f"/joints/{arm}/dq/measured", 7), (f"/joints/{arm}/dq/commanded", 7),
@@ -75,5 +78,15 @@ class SceneLogger:
                     rec.pose(f"/world/objects/{name}", X)
         if tick % self.camera_every == 0:
             for cam in controller.backend.cameras():
-                rec.image(controller.backend.frame(cam))
+                if rec.sim_time - rec.last_image_time(cam) >= self.camera_period_s - 1e-9:
+                    rec.image(self._recording_image(controller.backend, cam))
         rec.tick_done()
+
+    def _recording_image(self, backend, camera: str):
+        """A whole frame (colour, depth, labels) if the recording has none of `camera` yet, so that it shows
+        the scene as perception sees it; then the backend's cheap colour-only image where it has one
+        (the sim), else a whole frame."""
+        colour_image = getattr(backend, "colour_image", None)
+        if colour_image is None or self.rec.last_image_time(camera) == -np.inf:
+            return backend.frame(camera)
+        return colour_image(camera, self.camera_scale)

@@ -35,7 +35,7 @@ from hw.sim.camera import CameraRig
 from hw.sim.config import SceneConfig, SimConfig, TableConfig
 from hw.sim.scene import add_table, set_friction
 from hw.sim.truth import SimTruth, body_key
-from hw.types import ArmHealth, ArmState, ContactReading, Frame, GripperCommand, JointCommand
+from hw.types import ArmHealth, ArmState, ColourImage, ContactReading, Frame, GripperCommand, JointCommand
 
 Piece = Union[FreeBody, Any]  # Any: an objects.PieceAsset (name, visual/collision OBJs, mass properties)
 
@@ -103,6 +103,7 @@ class SimBackend(Backend):
         self._started = False
         self._closed = False
         self._lock = threading.Lock()  # the plant's context: stepped on the control thread, read by skills
+        self._truth: SimTruth | None = None
 
     def _set_gains(self, plant) -> None:
         ctrl = self._control
@@ -240,8 +241,17 @@ class SimBackend(Backend):
             raise KeyError(f"unknown camera '{camera}': the scene has no cameras")
         return self._cameras.render(camera, self._plant.GetPositions(self._ctx), self.time(), self._label_names)
 
+    def colour_image(self, camera: str, scale: float) -> ColourImage:
+        """`camera`'s colour image alone, at `scale` times its resolution (the recording's own images)."""
+        if self._cameras is None:
+            raise KeyError(f"unknown camera '{camera}': the scene has no cameras")
+        return self._cameras.render_colour(camera, self._plant.GetPositions(self._ctx), self.time(), scale)
+
     def truth(self) -> SimTruth:
-        return SimTruth(self._plant, self._ctx, self._instances, self._pieces)
+        """The plant's ground truth (made once: it reads the live context)."""
+        if self._truth is None:
+            self._truth = SimTruth(self._plant, self._ctx, self._instances, self._pieces)
+        return self._truth
 
 
 def _plant_config(sim: SimConfig) -> MultibodyPlantConfig:

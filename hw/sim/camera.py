@@ -25,7 +25,7 @@ from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from hw.sim.config import CameraConfig
-from hw.types import CameraIntrinsics, Frame
+from hw.types import CameraIntrinsics, ColourImage, Frame
 
 RENDERER = "vtk"
 
@@ -50,8 +50,21 @@ def look_at_pose(position: list[float], look_at: list[float]) -> RigidTransform:
 
 
 def intrinsics(cam: CameraConfig) -> CameraIntrinsics:
-    info = CameraInfo(cam.width, cam.height, np.radians(cam.fov_y_deg))
-    return CameraIntrinsics(cam.width, cam.height, info.focal_x(), info.focal_y(), info.center_x(), info.center_y())
+    return _intrinsics_of(CameraInfo(cam.width, cam.height, np.radians(cam.fov_y_deg)))
+
+
+def _intrinsics_of(info: CameraInfo) -> CameraIntrinsics:
+    return CameraIntrinsics(info.width(), info.height(), info.focal_x(), info.focal_y(), info.center_x(),
+                            info.center_y())
+
+
+def scaled_colour_camera(cam: CameraConfig, scale: float) -> ColorRenderCamera:
+    """`cam`'s colour camera with its resolution scaled by `scale` (same field of view, at least 16 px)."""
+    near, far = cam.depth_range_m
+    width, height = (max(16, round(n * scale)) for n in (cam.width, cam.height))
+    info = CameraInfo(width, height, np.radians(cam.fov_y_deg))
+    return ColorRenderCamera(RenderCameraCore(RENDERER, info, ClippingRange(near * 0.5, far * 1.5), RigidTransform()),
+                             False)
 
 
 def add_rgbd_sensor(builder: DiagramBuilder, scene_graph: SceneGraph, cam: CameraConfig) -> RgbdSensor:
@@ -95,6 +108,9 @@ class CameraRig:
         self._root = self._diagram.CreateDefaultContext()
         self._plant = plant
         self._plant_ctx = plant.GetMyMutableContextFromRoot(self._root)
+        self._scene_graph = scene_graph
+        self._scene_graph_ctx = scene_graph.GetMyContextFromRoot(self._root)
+        self._colour_cameras: dict[tuple[str, float], ColorRenderCamera] = {}
         self.names = tuple(self._sensors)
 
     def render(self, camera: str, q: np.ndarray, time: float, label_names: dict[int, str]) -> Frame:
@@ -105,6 +121,25 @@ class CameraRig:
         self._root.SetTime(time)
         sensor = self._sensors[camera]
         return _read_images(sensor, sensor.GetMyContextFromRoot(self._root), self._configs[camera], time, label_names)
+
+    def render_colour(self, camera: str, q: np.ndarray, time: float, scale: float) -> ColourImage:
+        """`camera`'s colour image alone at `scale` times its resolution, with the plant at positions `q`:
+        what a recording shows between perception frames (at half the resolution ~5x cheaper than a
+        full frame, whose colour, depth and label images render one after the other)."""
+        if camera not in self._sensors:
+            raise KeyError(f"unknown camera '{camera}' (the scene has {list(self._sensors)})")
+        cam = self._configs[camera]
+        key = (camera, scale)
+        if key not in self._colour_cameras:
+            self._colour_cameras[key] = scaled_colour_camera(cam, scale)
+        render_camera = self._colour_cameras[key]
+        self._plant.SetPositions(self._plant_ctx, q)
+        self._root.SetTime(time)
+        query = self._scene_graph.get_query_output_port().Eval(self._scene_graph_ctx)
+        X_WC = look_at_pose(cam.position, cam.look_at)
+        rgba = query.RenderColorImage(render_camera, self._scene_graph.world_frame_id(), X_WC).data
+        return ColourImage(camera=camera, time=time, rgb=np.array(rgba[:, :, :3], dtype=np.uint8),
+                           intrinsics=_intrinsics_of(render_camera.core().intrinsics()), X_WC=X_WC.GetAsMatrix4())
 
 
 def _read_images(
