@@ -30,6 +30,7 @@ from runtime.task import TaskMachine, Transition
 from runtime.task_log import TaskLog
 from runtime.verdict import Verdict
 from skills.context import SkillContext
+from skills.ports import IkTolerance
 from skills.task_state import TaskState
 
 
@@ -84,9 +85,10 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         kinematics = Kinematics(cfg.arms, cfg.limits.q_min(), cfg.limits.q_max())
         controller = Controller(backend, cfg)
         scene = SceneLogger(recorder, kinematics, cfg, asset)
-        ctx = SkillContext(cfg=cfg, controller=controller, kinematics=kinematics, recorder=recorder,
-                           rng=np.random.default_rng(cfg.seed), truth=backend.truth(), task=TaskState(asset=asset),
-                           services=services)
+        ik_tolerance = IkTolerance(cfg.controller.ik_position_tol_m, np.radians(cfg.controller.ik_orientation_tol_deg))
+        ctx = SkillContext(cfg=cfg, robot=controller, kinematics=kinematics, recorder=recorder,
+                           rng=np.random.default_rng(cfg.seed), ik_tolerance=ik_tolerance, truth=backend.truth(),
+                           task=TaskState(asset=asset), services=services)
 
         def make_skill(name: str, st: StateConfig, attempt: int):
             cls = resolve_skill(st.skill, st.impl)

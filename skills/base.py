@@ -26,7 +26,6 @@ from pydantic import BaseModel, ConfigDict, Field
 from hw.panda import limits as panda
 
 if TYPE_CHECKING:
-    from runtime.config.schema import RobotConfig
     from skills.context import SkillContext
 
 
@@ -77,8 +76,9 @@ class Skill(ABC):
         self.ctx = ctx
 
     @classmethod
-    def check_params(cls, params: Any, cfg: "RobotConfig") -> Any:
-        """Return the params (possibly normalised), or a string saying what is wrong."""
+    def check_params(cls, params: Any, cfg: Any) -> Any:
+        """Return the params (possibly normalised), or a string saying what is wrong. `cfg`: the whole
+        config (the runtime's RobotConfig)."""
         return params
 
     @abstractmethod

@@ -1,7 +1,7 @@
 """Everything a skill may use, and the only way it reaches the robot: the measured and the commanded
-state, goals for the controller and the trajectories' status, camera frames and perception, kinematics,
-the planners, the recorder, the task's shared state (`task`) and the episode's random generator.
-Motions composed from these are in skills/motion.py.
+state, goals and the trajectories' status, camera frames and perception, kinematics, the planners, the
+recorder, the task's shared state (`task`) and the episode's random generator. Motions composed from
+these are in skills/motion.py; the runtime parts it wraps are typed in skills/ports.py.
 
 Simulator ground truth is `truth`, and only in the view of an implementation that declares it uses it
 (`Skill.uses_truth`, `for_skill`); everyone else gets None, as on hardware."""
@@ -14,35 +14,33 @@ import numpy as np
 
 from hw.backend import GroundTruth
 from hw.types import ArmState, Frame
+from skills.ports import IkTolerance, Kinematics, Recorder, Robot
 from skills.task_state import TaskState
 
 if TYPE_CHECKING:
-    from perception.observation import Observation
-    from runtime.config.schema import RobotConfig
-    from runtime.controller import Controller
-    from runtime.kinematics import Kinematics
-    from runtime.recorder import Recorder
-    from skills.base import Skill
     from models.planner import Policy
+    from perception.observation import Observation
 
 Wait = Generator[None, None, bool]
 
 
 @dataclass
 class SkillContext:
-    cfg: "RobotConfig"
-    controller: "Controller"  # the context's own: skills use the methods below
-    kinematics: "Kinematics"
-    recorder: "Recorder"
+    cfg: Any  # the whole validated config (the runtime's RobotConfig)
+    robot: Robot  # the context's own: skills use the methods below
+    kinematics: Kinematics
+    recorder: Recorder
     rng: np.random.Generator
+    ik_tolerance: IkTolerance  # the config's (controller.ik_*), unless a call asks for its own
     truth: GroundTruth | None = None
     task: TaskState = field(default_factory=TaskState)
     attempt: int = 0  # 0 on the first try of a state, 1.. on its retries
     services: Any = None  # a runtime.services_link.Services: perception and policies, in-process or over Zenoh
 
-    def for_skill(self, skill_cls: type["Skill"], attempt: int) -> "SkillContext":
+    def for_skill(self, skill_cls: type, attempt: int) -> "SkillContext":
         """The view one skill instance gets: this context's state, config and connections, its
-        attempt, and the ground truth only if the implementation declares it uses it."""
+        attempt, and the ground truth only if the implementation (a `Skill` subclass) declares it uses
+        it (`uses_truth`)."""
         return replace(self, attempt=attempt, truth=self.truth if skill_cls.uses_truth else None)
 
     @property
@@ -52,15 +50,15 @@ class SkillContext:
     @property
     def period_s(self) -> float:
         """The control period: one `yield` of a skill."""
-        return self.controller.dt
+        return self.robot.dt
 
     def time(self) -> float:
         """The robot's clock (s) at the last read."""
-        return self.controller.now
+        return self.robot.now
 
     # --- the robot's state -----------------------------------------------------------------------
     def state(self, arm: str) -> ArmState:
-        return self.controller.measured[arm]
+        return self.robot.measured[arm]
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         return self.kinematics.tcp_pose(arm, self.state(arm).q)
@@ -71,25 +69,25 @@ class SkillContext:
         return np.zeros(7) if tau is None else np.asarray(tau, dtype=float)
 
     def commanded_q(self, arm: str) -> np.ndarray:
-        """The joint set point the controller sends now (where the trajectory is, not its goal)."""
-        return self.controller.traj[arm].q
+        """The joint set point sent now (where the trajectory is, not its goal)."""
+        return self.robot.traj[arm].q
 
     # --- goals and the trajectories' status ------------------------------------------------------
     def set_goal(self, arm: str, q: np.ndarray, speed: float = 1.0, accel: float | None = None) -> bool:
-        """Hand the controller a joint goal (`speed`, `accel`: fractions of the velocity and acceleration
+        """Set a joint goal (`speed`, `accel`: fractions of the velocity and acceleration
         limits, runtime/trajectory.py); False if it lies outside the joint range or the arms are halted."""
-        return self.controller.move_to(arm, q, speed, accel)
+        return self.robot.move_to(arm, q, speed, accel)
 
     def set_gripper(self, arm: str, width_m: float, force_n: float | None = None) -> None:
-        self.controller.set_gripper(arm, width_m, force_n)
+        self.robot.set_gripper(arm, width_m, force_n)
 
     def trajectory_done(self, arm: str) -> bool:
         """The arm's trajectory has reached its goal (the arm itself may lag behind)."""
-        return self.controller.traj[arm].finished
+        return self.robot.traj[arm].finished
 
     def arrived(self, arm: str, tol: float = 2e-3) -> bool:
         """Trajectory done and the measured joints within `tol` rad of the goal."""
-        return self.controller.arrived(arm, tol)
+        return self.robot.arrived(arm, tol)
 
     def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> Wait:
         """Wait for `seconds` of robot time, or until `until()` is true (then True)."""
@@ -102,19 +100,17 @@ class SkillContext:
 
     # --- kinematics ------------------------------------------------------------------------------
     def solve_ik(self, arm: str, X_WG: np.ndarray, q_seed: np.ndarray | None = None,
-                 position_tol_m: float | None = None, orientation_tol_rad: float | None = None) -> np.ndarray | None:
+                 tolerance: IkTolerance | None = None) -> np.ndarray | None:
         """Joint positions that put the TCP at `X_WG` (seeded from `q_seed`, default the measured joints),
-        within the config's IK tolerances unless given; None if none is found."""
-        c = self.cfg.controller
+        within `tolerance` (default the config's); None if none is found."""
+        tol = self.ik_tolerance if tolerance is None else tolerance
         seed = self.state(arm).q if q_seed is None else q_seed
-        return self.kinematics.solve_ik(
-            arm, X_WG, seed, c.ik_position_tol_m if position_tol_m is None else position_tol_m,
-            np.radians(c.ik_orientation_tol_deg) if orientation_tol_rad is None else orientation_tol_rad)
+        return self.kinematics.solve_ik(arm, X_WG, seed, tol.position_m, tol.orientation_rad)
 
     # --- seeing and planning ---------------------------------------------------------------------
     def camera_frame(self, camera: str | None = None) -> Frame:
         """A new frame from `camera` (default: the first one), logged to the recording."""
-        frame = self.controller.frame(camera or self.cfg.scene.cameras[0].name)
+        frame = self.robot.frame(camera or self.cfg.scene.cameras[0].name)
         self.recorder.image(frame)
         return frame
 

@@ -14,9 +14,9 @@ from typing import Callable, Generator, Sequence
 import numpy as np
 
 from skills.context import SkillContext, Wait
+from skills.ports import IkTolerance
 
-PRECISE_POSITION_TOL_M = 1e-4  # IK for the cap's sub-millimetre insertion
-PRECISE_ORIENTATION_TOL_DEG = 0.2
+PRECISE_IK = IkTolerance(1e-4, np.radians(0.2))  # for the cap's sub-millimetre insertion
 COMPLIANT_SPEED = 0.5  # velocity fraction of the goal that holds an arm where it is
 
 
@@ -24,10 +24,7 @@ def solve_ik_within_limits(ctx: SkillContext, arm: str, X: np.ndarray, seed: np.
                            precise: bool = False) -> np.ndarray | None:
     """IK (the config's tolerances, or the precise ones) that also respects the trajectory generator's
     joint margin: a goal it would clamp is no goal."""
-    if precise:
-        q = ctx.solve_ik(arm, X, seed, PRECISE_POSITION_TOL_M, np.radians(PRECISE_ORIENTATION_TOL_DEG))
-    else:
-        q = ctx.solve_ik(arm, X, seed)
+    q = ctx.solve_ik(arm, X, seed, PRECISE_IK if precise else None)
     limits = ctx.cfg.limits
     if q is None or np.any(q < limits.q_min()) or np.any(q > limits.q_max()):
         return None

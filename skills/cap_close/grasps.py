@@ -2,23 +2,19 @@
 above), as TCP poses in the order they are tried."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from models.planner import PlanningError
+from skills.cap_close.params import CapCloseParams
 from skills.cap_close.upright import Upright
 from skills.geometry import turn_about_z
-
-if TYPE_CHECKING:
-    from skills.cap_close.skill import CapCloseParams
 
 FINGERTIP_BELOW_TCP_M = 0.0115  # the pads' lowest point below the TCP (hw/panda/model.py pad grid)
 PAD_HALF_HEIGHT_M = 0.01
 YAWS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)  # turns about the vertical, in this order
 
 
-def bottle_grasps(p: "CapCloseParams", table: float, base: np.ndarray, shape: Upright) -> list[np.ndarray]:
+def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upright) -> list[np.ndarray]:
     """Side grasps (TCP poses) on the body: approach horizontal, fingers closing across the axis; first
     the approach from the arm's base (`base`), then turned about the bottle's axis by up to 90 deg each
     way, each also with the hand flipped about its approach. `table`: the table top's height."""
@@ -47,7 +43,7 @@ def bottle_grasps(p: "CapCloseParams", table: float, base: np.ndarray, shape: Up
     return out
 
 
-def cap_grasps(p: "CapCloseParams", table: float, shape: Upright) -> list[np.ndarray]:
+def cap_grasps(p: CapCloseParams, table: float, shape: Upright) -> list[np.ndarray]:
     """Top-down grasps (TCP poses) at the cap's centre, every 30 deg of turn, fingertips above the table."""
     z = max(shape.top[2] - p.cap_grip_below_top_m, table + FINGERTIP_BELOW_TCP_M + 0.002)
     out = []

@@ -3,24 +3,22 @@ rising, or the TCP lagging the streamed goal), the spiral of probes a blocked de
 release and press with the closed fingertips."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Generator
+from typing import Generator
 
 import numpy as np
 
 from hw.panda import limits as panda
 from skills.cap_close.grasps import FINGERTIP_BELOW_TCP_M
+from skills.cap_close.params import CapCloseParams
 from skills.context import SkillContext
 from skills.geometry import frame_with_z
 from skills.motion import Reaction, move_until_blocked, solve_ik_within_limits, stream_tcp
-
-if TYPE_CHECKING:
-    from skills.cap_close.skill import CapCloseParams
 
 TORQUE_BASELINE_TICKS = 50  # the torque's low-pass settles this long before the descent
 REPLAN_S = 0.02
 
 
-def descend(ctx: SkillContext, p: "CapCloseParams", arm: str, start: np.ndarray,
+def descend(ctx: SkillContext, p: CapCloseParams, arm: str, start: np.ndarray,
             end: np.ndarray) -> Generator[None, None, float]:
     """Go to `start`, then stream the TCP towards `end` at insert_speed_mps until contact; how far it
     went (m, along the line, measured at the encoders)."""
@@ -70,7 +68,7 @@ def spiral(k: int, pitch: float, axis: np.ndarray) -> np.ndarray:
     return R @ np.array([radius * np.cos(angle), radius * np.sin(angle), 0.0])
 
 
-def release_and_press(ctx: SkillContext, p: "CapCloseParams", arm: str, axis: np.ndarray) -> Generator[None, None, None]:
+def release_and_press(ctx: SkillContext, p: CapCloseParams, arm: str, axis: np.ndarray) -> Generator[None, None, None]:
     """Open, back off along the neck's axis, and press the cap down with the closed fingertips."""
     ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
     ctx.task.cap_close.held.pop("cap", None)  # released: a retry picks it up again

@@ -4,8 +4,6 @@ assembled, for the other hands and for the other pieces."""
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
@@ -13,15 +11,13 @@ from skills.context import SkillContext
 from skills.geometry import inverse, translated
 from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
 from skills.motion import solve_ik_within_limits
-
-if TYPE_CHECKING:
-    from skills.pick.skill import PickParams
+from skills.pick.params import PickParams
 
 # arm -> (grasp, q_pre, q_grasp, q_hover)
 Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
 
 
-def choose_grasps(ctx: SkillContext, params: "PickParams", active: list[str], plan: AssemblyPlan,
+def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan: AssemblyPlan,
                   held: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> Choice | str:
     """For each active arm, the next untried candidate with IK solutions for its hover, pre-grasp and
     grasp poses, such that all hands (these and the `held` ones: arm -> TCP pose) clear each other once
@@ -90,7 +86,7 @@ def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:
     return assembly_sweep(plan.alignment[:3, :3].T @ plan.disassembly_dir, 1.0 if arm == ctx.arms[1] else -1.0)
 
 
-def reach_grasp(ctx: SkillContext, params: "PickParams", arm: str, grasp: GraspPose
+def reach_grasp(ctx: SkillContext, params: PickParams, arm: str, grasp: GraspPose
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """(q_pre, q_grasp, q_hover) if the arm reaches the grasp's pre-grasp and grasp poses."""
     pre = translated(grasp.X_WG, -params.pregrasp_m * grasp.approach)
@@ -99,7 +95,7 @@ def reach_grasp(ctx: SkillContext, params: "PickParams", arm: str, grasp: GraspP
     return None if q_grasp is None else (q_pre, q_grasp, _hover(ctx, params, arm, pre, q_pre))
 
 
-def _hover(ctx: SkillContext, params: "PickParams", arm: str, pre: np.ndarray, q_pre: np.ndarray) -> np.ndarray:
+def _hover(ctx: SkillContext, params: PickParams, arm: str, pre: np.ndarray, q_pre: np.ndarray) -> np.ndarray:
     """The via point above the pre-grasp (so the hand comes down onto the piece, not across the table):
     `hover_z_m` above the table, else half as high; the pre-grasp itself when neither is reachable (a
     side approach close to the arm's base)."""

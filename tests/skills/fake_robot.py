@@ -1,4 +1,4 @@
-"""A stand-in for the controller a SkillContext wraps, for testing motions without a sim: each arm's
+"""A stand-in for the robot (the runtime's controller) a SkillContext wraps, for testing motions without a sim: each arm's
 trajectory reaches its goal after `ticks_to_goal` ticks; an arm can be blocked at a joint position
 (the trajectory finishes, the arm stays short of it)."""
 from __future__ import annotations
@@ -10,6 +10,7 @@ import numpy as np
 
 from hw.types import ArmState
 from skills.context import SkillContext
+from skills.ports import IkTolerance
 
 
 @dataclass
@@ -63,8 +64,8 @@ class FakeController:
 def fake_context(controller: FakeController, **fields) -> SkillContext:
     cfg = SimpleNamespace(arm_names=controller.arms, limits=SimpleNamespace(q_min=lambda: np.full(7, -3.0),
                                                                             q_max=lambda: np.full(7, 3.0)))
-    return SkillContext(cfg=cfg, controller=controller, kinematics=None, recorder=None,
-                        rng=np.random.default_rng(0), **fields)
+    return SkillContext(cfg=cfg, robot=controller, kinematics=None, recorder=None, rng=np.random.default_rng(0),
+                        ik_tolerance=IkTolerance(1e-3, 0.01), **fields)
 
 
 def drive(run, controller: FakeController, max_ticks: int = 1000):

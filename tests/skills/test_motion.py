@@ -48,7 +48,7 @@ def test_a_blocked_arm_ends_move_until_blocked():
 def test_a_stream_ends_on_its_reaction_and_holds_where_measured():
     robot = FakeController(ticks_to_goal=2)
     ctx = fake_context(robot)
-    ctx.solve_ik = lambda arm, X, seed=None, *tolerances: X[:3, 3].repeat(3)[:7]  # joints from the position
+    ctx.solve_ik = lambda arm, X, seed=None, tolerance=None: X[:3, 3].repeat(3)[:7]  # joints from the position
     poses = lambda elapsed_s: {"left": np.eye(4) + np.pad(np.full((3, 1), elapsed_s), ((0, 1), (3, 0)))}
     contact = Reaction(lambda elapsed_s: "contact" if elapsed_s >= 0.1 else "")
     why, ticks = drive(stream_tcp(ctx, ["left"], poses, 0.03, [contact]), robot)
@@ -62,7 +62,7 @@ def test_a_stream_ends_on_its_reaction_and_holds_where_measured():
 def test_a_stream_ends_where_an_arm_has_no_ik_solution_if_asked_to():
     robot = FakeController()
     ctx = fake_context(robot)
-    ctx.solve_ik = lambda arm, X, seed=None, *tolerances: None
+    ctx.solve_ik = lambda arm, X, seed=None, tolerance=None: None
     poses = lambda elapsed_s: {"left": np.eye(4), "right": np.eye(4)}
     why, _ = drive(stream_tcp(ctx, ["left", "right"], poses, 0.01, [], unreachable=lambda stuck, t: f"{stuck} stuck"),
                    robot)
@@ -71,9 +71,9 @@ def test_a_stream_ends_where_an_arm_has_no_ik_solution_if_asked_to():
 
 def test_ik_outside_the_joint_limits_is_no_solution():
     ctx = fake_context(FakeController())
-    ctx.solve_ik = lambda arm, X, seed=None, *tolerances: np.full(7, 3.5)
+    ctx.solve_ik = lambda arm, X, seed=None, tolerance=None: np.full(7, 3.5)
     assert solve_ik_within_limits(ctx, "left", np.eye(4)) is None
-    ctx.solve_ik = lambda arm, X, seed=None, *tolerances: np.full(7, 0.1)
+    ctx.solve_ik = lambda arm, X, seed=None, tolerance=None: np.full(7, 0.1)
     assert solve_ik_within_limits(ctx, "left", np.eye(4)) is not None
 
 

@@ -1,0 +1,25 @@
+"""`pick`'s parameters (robot.yaml: task.states.<state>.params)."""
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from hw.panda import limits as panda
+from skills.base import GripperForceN, SkillParams
+
+
+class PickParams(SkillParams):
+    pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
+    lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
+    grasp_force_n: GripperForceN = 60.0
+    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
+    max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
+    settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
+    settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
+    hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
+    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # free space; slow only on the approach
+    approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
+    lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
+    lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
+    replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
