@@ -1,10 +1,12 @@
 """Registration (perception/registration.py): a partial view of a shell-shaped piece
-registers back onto its model within millimetres, from random starts, when normals are used."""
+registers back onto its model within millimetres, from random starts, when normals are used; a piece
+lying on its side is not registered turned over; the search is deterministic; the batched ICP does what
+one ICP per start does."""
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from perception.registration import Model, Plausibility, register, register_near
+from perception.registration import Model, Plausibility, half_turns, icp, icp_batch, register, register_near
 from skills.geometry import pose_error, sample_surface
 
 
@@ -94,3 +96,60 @@ def test_a_piece_that_slipped_tens_of_degrees_in_the_hand_is_found_near_the_carr
     X, rms = register_near(seen, model, slipped, observed_normals=seen_normals)
     dp, dq = pose_error(X, X_WP)
     assert rms < 0.002 and dp < 0.004 and dq < 4.0, (rms, dp, dq)
+
+
+def _lying_on_its_side(rng) -> tuple[trimesh.Trimesh, np.ndarray, np.ndarray]:
+    mesh = _mug_shard()
+    X_WP = np.eye(4)
+    X_WP[:3, :3] = Rotation.from_euler("xz", [90, 35], degrees=True).as_matrix()
+    X_WP[:3, 3] = [0.1, -0.2, 0.0]
+    X_WP[2, 3] = -(mesh.vertices @ X_WP[:3, :3].T)[:, 2].min() + 0.001  # lowest point just above the table
+    return mesh, X_WP, np.array([0.55, 0.0, 0.75])
+
+
+def test_from_scratch_a_piece_on_the_table_is_not_registered_turned_over_and_the_result_repeats():
+    rng = np.random.default_rng(3)
+    mesh, X_WP, camera = _lying_on_its_side(rng)
+    seen, seen_normals = _seen_from(mesh, X_WP, camera, rng)
+    model = Model(*sample_surface(mesh, 2048, rng))
+    step = max(1, len(seen) // 512)  # as skills/piece_poses.py thins it
+    args = dict(starts=128, seed=0, observed_normals=seen_normals[::step],
+                plausibility=Plausibility(seen, floor_z=0.0, viewpoint=camera))
+    X, rms = register(seen[::step], model, **args)
+    dp, dq = pose_error(X, X_WP)  # seen from the side, its turn about its own axis is the least pinned
+    assert rms < 0.002 and dp < 0.004 and dq < 8.0, (rms, dp, dq)
+    again, _ = register(seen[::step], Model(model.points, model.normals), **args)
+    np.testing.assert_array_equal(again, X)
+
+
+def test_a_start_turned_over_is_corrected_by_its_half_turn():
+    rng = np.random.default_rng(4)
+    mesh, X_WP, camera = _lying_on_its_side(rng)
+    seen, seen_normals = _seen_from(mesh, X_WP, camera, rng)
+    model = Model(*sample_surface(mesh, 2048, rng))
+    plausibility = Plausibility(seen, floor_z=0.0, viewpoint=camera)
+    fits = [icp(seen, model, X_WP @ turn, observed_normals=seen_normals) for turn in half_turns(model)]
+    # ICP alone keeps each turned start turned over, and the plausibility penalty says so
+    assert all(pose_error(X, X_WP)[1] > 90.0 for X, _ in fits)
+    truth, truth_rms = icp(seen, model, X_WP, observed_normals=seen_normals)
+    assert all(rms + plausibility.penalty(X, model) > truth_rms + plausibility.penalty(truth, model)
+               for X, rms in fits)
+    # the start's own half turns include the way back
+    X, rms = fits[0]
+    back = [icp(seen, model, X @ turn, observed_normals=seen_normals)[0] for turn in half_turns(model)]
+    assert min(pose_error(Y, X_WP)[1] for Y in back) < 8.0
+
+
+def test_batched_icp_gives_each_start_what_its_own_icp_gives():
+    rng = np.random.default_rng(5)
+    mesh = _mug_shard()
+    model = Model(*sample_surface(mesh, 2048, rng))
+    X_WP = np.eye(4)
+    X_WP[:3, 3] = [0.0, 0.0, 0.1]
+    seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    starts = np.stack([X_WP @ turn for turn in np.concatenate([np.eye(4)[None], half_turns(model)])])
+    X, rms = icp_batch(seen, model, starts, 20, seen_normals)
+    for k, start in enumerate(starts):
+        X_one, rms_one = icp(seen, model, start, iterations=20, observed_normals=seen_normals)
+        np.testing.assert_allclose(X[k], X_one, atol=1e-9)
+        assert abs(rms[k] - rms_one) < 1e-12
