@@ -23,20 +23,23 @@ sys.path.insert(0, str(ROOT))
 from runtime.config import load_config  # noqa: E402
 from skills.base import Result  # noqa: E402
 from skills.geometry import pose_error  # noqa: E402
-from skills.pick import IMAGINARY_NORMALS_KEY, PickSkill  # noqa: E402
+from skills.pick import PickSkill  # noqa: E402
 from skills.piece_poses import register_on_table  # noqa: E402
 
 RESULTS: list[dict] = []  # filled by the skill below (one process, sequential episodes)
 
 
 class RegisterOnTable(PickSkill):
-    """A `pick` that only looks: registers both pieces on the settled table and scores them."""
+    """A `pick` that only looks: registers both pieces on the settled table and scores them (against the
+    simulator's truth, which it declares it reads)."""
+
+    uses_truth = True
 
     def run(self):
         ctx = self.ctx
         obs = yield from self._settled_observation()
         t0, cpu0 = time.perf_counter(), time.process_time()
-        poses = register_on_table(ctx, obs, ctx.blackboard.get(IMAGINARY_NORMALS_KEY, {}))
+        poses = register_on_table(ctx, obs)
         wall = (time.perf_counter() - t0) / max(1, len(poses))
         cpu = (time.process_time() - cpu0) / max(1, len(poses))
         truth = ctx.truth.object_poses()
