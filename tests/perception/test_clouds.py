@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from perception.clouds import PerceptionError, farthest_point_sample, part_clouds
-from runtime.services.config import PerceptionServiceConfig, WorkspaceBox
+from perception.config import PerceptionServiceConfig, WorkspaceBox
 
 
 def box_distance(points: np.ndarray, X_WB: np.ndarray, size: np.ndarray) -> np.ndarray:
