@@ -1,9 +1,9 @@
 """The run's Rerun recording: one `.rrd` per run, timelines `sim_time` and `step`.
 
 Per-tick signals (joints, link and object poses) are buffered and sent as columns (`send_columns`)
-every `flush_every` ticks: logging each value on its own costs 20-50 us a call (STACK.md), which would
-be most of the controller's budget, and each column send has a fixed cost of its own. Events and images
-are logged as they happen. `close()` flushes everything, so a failed or interrupted run still leaves a
+every `flush_every` ticks (5 s at 500 Hz): logging each value on its own costs 20-50 us a call
+(STACK.md), which would be most of the controller's budget, and each column send costs ~0.5-1 ms
+whatever its length. Events and images are logged as they happen. `close()` flushes everything, so a failed or interrupted run still leaves a
 complete, readable file.
 
 Two threads may log at once (the control loop ticks while a skill computes on its worker thread): the
@@ -51,7 +51,7 @@ def quat_xyzw(R: np.ndarray) -> np.ndarray:
 
 class Recorder:
     def __init__(self, path: Path | None, application_id: str, recording_id: str,
-                 arms: tuple[str, ...], cameras: list[str], flush_every: int = 1000):
+                 arms: tuple[str, ...], cameras: list[str], flush_every: int = 2500):
         self.path = path
         self.recording_id = recording_id
         self.enabled = path is not None
@@ -152,18 +152,32 @@ class Recorder:
                 steps.clear(), times.clear(), rows.clear()
         for parts, (steps, times, rows) in self._groups.values():
             if steps:
-                table, start = np.vstack(rows), 0
+                table, start, indexes = np.vstack(rows), 0, self._indexes(steps, times)
                 for path, width in parts:
-                    self.rec.send_columns(path, indexes=self._indexes(steps, times),
+                    self.rec.send_columns(path, indexes=indexes,
                                           columns=rr.Scalars.columns(scalars=table[:, start:start + width]))
                     start += width
                 steps.clear(), times.clear(), rows.clear()
-        for path, (steps, times, ts, rs) in self._poses.items():
-            if steps:
-                quats = Rotation.from_matrix(np.stack(rs)).as_quat()  # x, y, z, w
-                self.rec.send_columns(path, indexes=self._indexes(steps, times),
-                                      columns=rr.Transform3D.columns(translation=np.vstack(ts), quaternion=quats))
-                steps.clear(), times.clear(), ts.clear(), rs.clear()
+        self._flush_poses()
+
+    def _flush_poses(self) -> None:
+        """All entities' rotations turned into quaternions in one batch; the entities logged at the same
+        ticks (every link of a robot) share their time columns."""
+        pending = [(path, buffers) for path, buffers in self._poses.items() if buffers[0]]
+        if not pending:
+            return
+        quats = Rotation.from_matrix(np.concatenate([np.stack(rs) for _, (_, _, _, rs) in pending])).as_quat()
+        shared_indexes: dict[tuple, list] = {}
+        start = 0
+        for path, (steps, times, ts, rs) in pending:
+            key = tuple(steps)
+            if key not in shared_indexes:
+                shared_indexes[key] = self._indexes(steps, times)
+            self.rec.send_columns(path, indexes=shared_indexes[key],
+                                  columns=rr.Transform3D.columns(translation=np.vstack(ts),
+                                                                 quaternion=quats[start:start + len(rs)]))
+            start += len(rs)
+            steps.clear(), times.clear(), ts.clear(), rs.clear()
 
     @staticmethod
     def _indexes(steps: list, times: list) -> list:
