@@ -110,6 +110,18 @@ def test_gripper_closes_on_a_box_and_lifts_it_without_slip(sim):
     assert state.gripper_force == pytest.approx(70.0, rel=0.05)
 
 
+def test_contact_forces_are_those_of_the_reads_tick_when_asked_before_the_next(sim):
+    """`tau_ext` / `gripper_force` are worked out only when asked: a state read, then asked before the next
+    tick, gives what an eager read would have; once asked, the value stays with the state."""
+    backend, *_ = grasp_and_lift(sim, force_n=70.0, mass_kg=0.3)
+    lazy, asked = backend.read("left"), backend.read("left")
+    force, tau = asked.gripper_force, asked.tau_ext.copy()
+    assert lazy.gripper_force == force and np.array_equal(lazy.tau_ext, tau)
+    assert np.linalg.norm(tau) > 0.1  # the held box's weight pulls on the arm
+    sim.hold_for(backend, 0.1)
+    assert asked.gripper_force == force and np.array_equal(asked.tau_ext, tau)
+
+
 def test_gripper_never_squeezes_harder_than_max_force(sim):
     backend, slip, lift, forces = grasp_and_lift(sim, force_n=20.0, mass_kg=0.1)
     assert lift > 0.17 and slip < 2e-3
@@ -147,6 +159,22 @@ def test_camera_frame_has_the_configured_shape_and_labels_the_pieces(sim):
     assert np.all((points_W[2] > -0.002) & (points_W[2] < 0.052))
     with pytest.raises(KeyError, match="unknown camera 'side'"):
         backend.frame("side")
+
+
+def test_colour_image_is_the_frames_colour_at_a_lower_resolution(sim):
+    camera = {"name": "overhead", "position": [0.55, 0.0, 0.75], "look_at": [0.0, 0.0, 0.05], "width": 160,
+              "height": 120, "fov_y_deg": 60.0, "depth_range_m": [0.1, 3.0]}
+    backend = started(sim.robot_config(scene={"cameras": [camera]}), [sim.box_body("box", 0.05, 0.2, (0.0, -0.25, 0.025))])
+    frame = backend.frame("overhead")
+    assert np.array_equal(backend.colour_image("overhead", 1.0).rgb, frame.rgb)
+    half = backend.colour_image("overhead", 0.5)
+    assert half.rgb.shape == (60, 80, 3) and (half.intrinsics.width, half.intrinsics.height) == (80, 60)
+    assert half.intrinsics.matrix()[1, 1] == pytest.approx(frame.intrinsics.matrix()[1, 1] / 2)
+    assert np.array_equal(half.X_WC, frame.X_WC)
+    downsampled = frame.rgb.reshape(60, 2, 80, 2, 3).mean(axis=(1, 3))
+    assert np.abs(downsampled - half.rgb).mean() < 8.0  # the same view (edges aside)
+    with pytest.raises(KeyError, match="unknown camera 'side'"):
+        backend.colour_image("side", 0.5)
 
 
 def test_bad_commands_are_refused_with_the_reason(sim):
