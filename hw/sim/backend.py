@@ -184,7 +184,7 @@ class SimBackend(Backend):
     def command(self, arm: str, cmd: JointCommand) -> None:
         self._instance(arm)
         q, dq = np.asarray(cmd.q, dtype=float), np.asarray(cmd.dq, dtype=float)
-        if q.shape != (7,) or dq.shape != (7,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        if q.shape != (7,) or dq.shape != (7,) or not (np.isfinite(q).all() and np.isfinite(dq).all()):
             raise ValueError(f"arm '{arm}': a joint command needs finite q and dq of shape (7,), got {q!r}, {dq!r}")
         ch = self._channels[arm]
         ch.q_set, ch.dq_set = q, dq
