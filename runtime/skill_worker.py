@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from skills.base import Result, Run
+from skills.until import Until
 
 # What `activity()` reports: the innermost frame of the skill's own code or the project's, not of the
 # standard library or an installed package (numpy, scipy, pydrake).
@@ -48,6 +49,8 @@ class SkillWorker:
         self._cancelled = False
         self.busy = False
         self.finished = False
+        self.until: Until | None = None  # what the skill waits for, from its last `yield Until(...)`
+        self._send = None
         self.result: Result | None = None
         self.error: BaseException | None = None
         self.step_started_wall = 0.0
@@ -59,10 +62,12 @@ class SkillWorker:
         return self._thread.ident
 
     # --- driven by the control thread ---------------------------------------------------------
-    def resume(self) -> None:
-        """Run the skill up to its next `yield` (or its end) on the worker thread."""
+    def resume(self, value=None) -> None:
+        """Run the skill up to its next `yield` (or its end) on the worker thread; `value` is what its
+        `yield` returns (the value of the `Until` it waited for)."""
         if self.busy or self.finished:
             raise RuntimeError(f"skill {self.name}: resume() while {'busy' if self.busy else 'finished'}")
+        self._send, self.until = value, None
         self.busy = True
         self.step_started_wall = time.perf_counter()
         self._step_done.clear()
@@ -108,7 +113,8 @@ class SkillWorker:
                     self._close()
                     return
                 try:
-                    next(self._run)
+                    waiting = self._run.send(self._send)
+                    self.until = waiting if isinstance(waiting, Until) else None
                 except StopIteration as stop:
                     self.result = stop.value if isinstance(stop.value, Result) else Result.ok()
                     self.finished = True

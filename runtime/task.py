@@ -83,7 +83,8 @@ class TaskMachine:
         self._on_worker(self._worker.thread_id)
 
     def begin_tick(self) -> None:
-        """Hand the skill one tick: resume it on its thread, unless its state has timed out."""
+        """Hand the skill one tick: resume it on its thread, unless its state has timed out or it waits
+        for an `Until` that does not hold yet."""
         if self.end is not None or self._worker is None or self._worker.busy:
             return
         st = self.task.states[self.current]
@@ -91,7 +92,11 @@ class TaskMachine:
             self.cancel()
             self._settle(Result(Outcome.TIMED_OUT, f"timed out after {st.timeout_s:g} s"))
             return
-        self._worker.resume()
+        until = self._worker.until
+        if until is None:
+            self._worker.resume()
+        elif value := until.ready():  # asked here, on the control thread: no hand-off while it waits
+            self._worker.resume(value)
 
     def wait(self, timeout_s: float) -> bool:
         """Wait up to `timeout_s` (wall) for the running step; True when none is running."""

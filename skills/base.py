@@ -5,6 +5,9 @@ parameters and a `SkillContext`, then drives `run()`, a generator:
 
 - each `yield` hands one control tick back to the runtime (the controller advances the trajectories,
   the backend steps, the recorder logs) and resumes the skill on the next tick;
+- `value = yield Until(ready)` hands ticks back until `ready()` returns something truthy, which becomes
+  `value`: the runtime asks `ready()` on the control thread at every tick, at the moment it would have
+  resumed the skill, so waiting for a motion costs no hand-off to the skill's thread (runtime/skill_worker.py);
 - `return Result(...)` ends the skill with an outcome and a reason;
 - if the state times out or the episode stops, the runtime closes the generator (`GeneratorExit` is
   raised at the current `yield`) and then calls `abort()`.
@@ -24,6 +27,7 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Generator
 from pydantic import BaseModel, ConfigDict, Field
 
 from hw.panda import limits as panda
+from skills.until import Until
 
 if TYPE_CHECKING:
     from skills.context import SkillContext
@@ -49,7 +53,7 @@ class Result:
         return Result(Outcome.FAILED, reason)
 
 
-Run = Generator[None, None, Result]
+Run = Generator[Until | None, Any, Result]
 
 
 class GripperForceLimit:

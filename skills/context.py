@@ -14,6 +14,7 @@ import numpy as np
 
 from hw.backend import GroundTruth
 from hw.types import ArmState, Frame
+from skills.until import Until
 from skills.ports import IkTolerance, Kinematics, Recorder, Robot
 from skills.task_state import TaskState
 
@@ -92,11 +93,15 @@ class SkillContext:
     def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> Wait:
         """Wait for `seconds` of robot time, or until `until()` is true (then True)."""
         end = self.time() + seconds
-        while self.time() < end:
-            if until is not None and until():
-                return True
-            yield
-        return until is not None and until()
+
+        def over() -> tuple[bool] | None:
+            """(True,) once `until()` holds; (whether it holds,) when the time is up."""
+            if self.time() < end:
+                return (True,) if until is not None and until() else None
+            return (until is not None and bool(until()),)
+
+        outcome = over() or (yield Until(over))
+        return outcome[0]
 
     # --- kinematics ------------------------------------------------------------------------------
     def solve_ik(self, arm: str, X_WG: np.ndarray, q_seed: np.ndarray | None = None,

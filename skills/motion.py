@@ -13,6 +13,7 @@ from typing import Callable, Generator, Sequence
 
 import numpy as np
 
+from skills.until import Until
 from skills.context import SkillContext, Wait
 from skills.ports import IkTolerance
 
@@ -39,8 +40,12 @@ def move_joints(ctx: SkillContext, goals: dict[str, np.ndarray], speed: float = 
     ok = all([ctx.set_goal(arm, q, speed, accel) for arm, q in goals.items()])
     if not ok:
         return False
-    while not all(ctx.arrived(arm, tol) for arm in goals):
-        yield
+
+    def arrived() -> bool:
+        return all(ctx.arrived(arm, tol) for arm in goals)
+
+    if not arrived():
+        yield Until(arrived)
     return True
 
 
@@ -89,11 +94,16 @@ def move_until(ctx: SkillContext, goals: dict[str, np.ndarray], speed: float, re
     if not all([ctx.set_goal(arm, q, speed, accel) for arm, q in goals.items()]):
         return "a joint goal outside the joint range"
     t0 = ctx.time()
-    while not all(ctx.arrived(arm, tol) for arm in goals):
-        if why := first_reason(reactions, ctx.time() - t0):
-            return why
-        yield
-    return ""
+
+    def ended() -> tuple[str] | None:
+        """(why,) once the move is over: ("",) on arrival, else the first reaction's reason."""
+        if all(ctx.arrived(arm, tol) for arm in goals):
+            return ("",)
+        why = first_reason(reactions, ctx.time() - t0)
+        return (why,) if why else None
+
+    end = ended() or (yield Until(ended))
+    return end[0]
 
 
 def move_until_blocked(ctx: SkillContext, goals: dict[str, np.ndarray], speed: float, still_s: float = 0.3,
@@ -154,15 +164,20 @@ def move_grippers(ctx: SkillContext, goals: dict[str, tuple[float, float | None]
     window = max(2, round(settle_s / ctx.period_s))
     history: list[list[float]] = []
     end = ctx.time() + timeout_s
-    while ctx.time() < end:
-        yield
+
+    def settled() -> tuple[bool] | None:
+        """Each tick: (True,) once the fingers have stopped, (False,) at the timeout."""
         history.append([ctx.state(a).gripper_width for a in goals])
         if len(history) > window:
             history.pop(0)
-            span = np.ptp(np.asarray(history), axis=0)
-            if np.all(span < 2e-4):
-                return True
-    return False
+            if np.all(np.ptp(np.asarray(history), axis=0) < 2e-4):
+                return (True,)
+        return None if ctx.time() < end else (False,)
+
+    if not ctx.time() < end:
+        return False
+    outcome = yield Until(settled)
+    return outcome[0]
 
 
 def close_grippers(ctx: SkillContext, forces_n: dict[str, float], max_s: float = 1.0) -> Generator[None, None, None]:

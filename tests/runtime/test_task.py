@@ -92,3 +92,24 @@ def test_timeout_closes_the_skill_and_names_the_state():
     assert m.history[-1].outcome == Outcome.TIMED_OUT and "0.5" in m.history[-1].reason
     assert "aborted" in log
     assert 0.5 < clock.t < 0.6
+
+
+def test_a_skill_waiting_on_until_is_not_resumed_until_it_holds_and_gets_its_value():
+    from skills.until import Until
+
+    clock, resumed, got = Clock(), [], []
+
+    class Waits(Skill):
+        skill, impl = "scripted", "test"
+
+        def run(self):
+            resumed.append(clock.t)
+            got.append((yield Until(lambda: clock.t >= 0.05 and "ready")))
+            resumed.append(clock.t)
+            return Result.ok()
+
+    task = TaskConfig.model_validate({"initial": "w", "states": {"w": st()}})
+    m = TaskMachine(task, lambda name, st_, attempt: Waits(None, None), clock, lambda tr: None, lambda n, a: None)
+    drive(m, clock)
+    assert m.end.succeeded
+    assert resumed == [0.0, 0.05] and got == ["ready"], "resumed once, on the first tick it held"
