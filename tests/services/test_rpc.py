@@ -18,6 +18,9 @@ from skills.policies.heuristic import HeuristicPolicy
 from transport.codec import encode
 from transport.rpc import ServiceError, ServiceTimeoutError, ServiceUnavailableError
 
+# A heuristic plan takes seconds on a busy 2-core machine: these tests check that the service answers, not how fast.
+PLAN_TIMEOUT_S = 30.0
+
 
 def make_observation(n: int = 256, nan: bool = False):
     from perception.observation import Observation, PartCloud
@@ -42,7 +45,7 @@ def test_plan_round_trip_matches_the_in_process_policy(services_yaml, children, 
     client, keys = side.client, side.keys
     side.ready("affordance")
     obs = make_observation()
-    remote = ServicePolicy(client, keys, 5.0).plan(obs, ("left", "right"), np.random.default_rng(11))
+    remote = ServicePolicy(client, keys, PLAN_TIMEOUT_S).plan(obs, ("left", "right"), np.random.default_rng(11))
     seed = int(np.random.default_rng(11).integers(0, 2**63 - 1))
     local = HeuristicPolicy().plan(obs, ("left", "right"), np.random.default_rng(seed))
     assert remote.source == "heuristic" and set(remote.grasps) == {"left", "right"}
@@ -79,7 +82,7 @@ def test_each_bad_payload_gets_an_error_reply_and_the_service_goes_on(services_y
     for name, (payload, message) in bad.items():
         with pytest.raises(ServiceError, match=message.replace("(", r"\(")):
             client.call(keys.plan, payload, 5.0)
-        assert client.call(keys.plan, good, 5.0).startswith(b"BIAS"), f"service stopped serving after {name}"
+        assert client.call(keys.plan, good, PLAN_TIMEOUT_S).startswith(b"BIAS"), f"service stopped serving after {name}"
 
 
 def test_a_slow_reply_is_a_timeout_not_a_hang(services_yaml, children, client_session, flat_frame):

@@ -11,6 +11,7 @@ import numpy as np
 from hw.types import ArmState
 from skills.context import SkillContext
 from skills.ports import IkTolerance
+from skills.until import Until
 
 
 @dataclass
@@ -69,11 +70,19 @@ def fake_context(controller: FakeController, **fields) -> SkillContext:
 
 
 def drive(run, controller: FakeController, max_ticks: int = 1000):
-    """Run a motion generator to its end, one controller tick per yield; (its value, ticks taken)."""
+    """Run a motion generator to its end as the runtime does (runtime/task.py): one controller tick per
+    yield, and an `Until` asked once per tick until it holds, its value sent in; (its value, ticks taken)."""
+    waiting, value = None, None
     for ticks in range(max_ticks):
+        if waiting is not None:
+            value = waiting.ready()
+            if not value:
+                controller.tick()
+                continue
         try:
-            next(run)
+            yielded = run.send(value)
         except StopIteration as done:
             return done.value, ticks
+        waiting, value = (yielded if isinstance(yielded, Until) else None), None
         controller.tick()
     raise AssertionError(f"the motion did not end within {max_ticks} ticks")
