@@ -1,7 +1,8 @@
 """Registration (perception/registration.py): a partial view of a shell-shaped piece
 registers back onto its model within millimetres, from random starts, when normals are used; a piece
 lying on its side is not registered turned over; the search is deterministic; the batched ICP does what
-one ICP per start does."""
+one ICP per start does; its point-to-plane steps (the search's ranking passes) settle in a few iterations
+where point-to-point ones crawl."""
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
@@ -153,3 +154,21 @@ def test_batched_icp_gives_each_start_what_its_own_icp_gives():
         X_one, rms_one = icp(seen, model, start, iterations=20, observed_normals=seen_normals)
         np.testing.assert_allclose(X[k], X_one, atol=1e-9)
         assert abs(rms[k] - rms_one) < 1e-12
+
+
+def test_point_to_plane_steps_settle_in_a_few_iterations_where_point_to_point_crawls():
+    rng = np.random.default_rng(6)
+    mesh = _mug_shard()
+    X_WP = np.eye(4)
+    X_WP[:3, :3] = Rotation.from_euler("xyz", [10, -20, 130], degrees=True).as_matrix()
+    X_WP[:3, 3] = [0.1, -0.2, 0.05]
+    seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    model = Model(*sample_surface(mesh, 2048, rng))
+    guess = X_WP.copy()  # 10 deg about the world's z (the shell's turn about its own axis) and 9 mm off
+    guess[:3, :3] = Rotation.from_euler("z", 10, degrees=True).as_matrix() @ guess[:3, :3]
+    guess[:3, 3] += [0.006, -0.005, 0.004]
+    X, _ = icp_batch(seen, model, guess[None], 3, seen_normals, plane=True)
+    dp, dq = pose_error(X[0], X_WP)
+    assert dp < 0.001 and dq < 1.0, (dp, dq)
+    X, _ = icp_batch(seen, model, guess[None], 30, seen_normals)
+    assert pose_error(X[0], X_WP)[1] > 3.0, "point-to-point is still sliding after 30 iterations"
