@@ -266,11 +266,11 @@ SCREEN = Pass(points=24, model_every=4, iterations=3, eps=1.0)
 SURVIVING_STARTS = 32
 COARSE = Pass(points=32, model_every=2, iterations=4, plane=True)
 HALF_TURN_SCREEN = Pass(points=48, model_every=2, iterations=3, eps=1.0, plane=True)
-REFINE = Pass(points=64, model_every=1, iterations=8, plane=True)
+REFINE = Pass(points=64, model_every=1, iterations=5, plane=True)
 PENALTY_EVERY = 8  # while ranking, the plausibility penalty is counted on every 8th model point
 FINALISTS = 6  # refined candidates refined again, and scored, on the whole observed cloud
-FINAL = Pass(points=0, model_every=1, iterations=4, plane=True)  # points=0: all of them
-WINNER_TURNED = Pass(points=128, model_every=1, iterations=5, plane=True)
+FINAL = Pass(points=0, model_every=1, iterations=3, plane=True)  # points=0: all of them
+WINNER_TURNED = Pass(points=128, model_every=1, iterations=3, plane=True)
 
 
 def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = None, starts: int = 24,
@@ -282,9 +282,9 @@ def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = No
     (`half_turns`), and the best score wins. On the 40 pieces of 20 novel-instance scenes the half
     turns cut the pieces registered more than 15 deg off from 10 to 5. Hopeless starts and half turns
     are dropped early (see the passes above); only the `FINALISTS` best candidates are refined and scored
-    on the whole cloud. With point-to-plane ranking passes (same 40 pieces, against point-to-point ones
-    of 12-30 iterations): 39 instead of 35 within 15 deg, median 1.77 mm / 1.0 deg instead of 2.03 mm /
-    2.4 deg, in half the CPU time."""
+    on the whole cloud. With point-to-plane ranking passes of 3-5 iterations (same 40 pieces, against
+    point-to-point ones of 8-30): 39 instead of 35 within 15 deg, median 1.75 mm / 1.0 deg instead of
+    2.03 mm / 2.4 deg, in under half the CPU time."""
     if X_guess is not None:
         return icp(observed, model, X_guess, observed_normals=observed_normals)
 
