@@ -259,17 +259,17 @@ class Pass:
 
 
 # The search from scratch, cheapest first: every start is screened on few points, and only the survivors
-# of each pass go on to the next, finer one (the last runs on the whole observed cloud and model). All but
-# the screen of the random starts (far from any fit, where point-to-point is the safer step) step
-# point-to-plane.
+# of each pass go on to the next, finer one (the finalists' on half the observed cloud and the whole model;
+# the winner is chosen, and refined, on the whole cloud). All but the screen of the random starts (far
+# from any fit, where point-to-point is the safer step) step point-to-plane.
 SCREEN = Pass(points=24, model_every=4, iterations=3, eps=1.0)
 SURVIVING_STARTS = 32
 COARSE = Pass(points=32, model_every=2, iterations=4, plane=True)
 HALF_TURN_SCREEN = Pass(points=48, model_every=2, iterations=3, eps=1.0, plane=True)
 REFINE = Pass(points=64, model_every=1, iterations=5, plane=True)
 PENALTY_EVERY = 8  # while ranking, the plausibility penalty is counted on every 8th model point
-FINALISTS = 6  # refined candidates refined again, and scored, on the whole observed cloud
-FINAL = Pass(points=0, model_every=1, iterations=3, plane=True)  # points=0: all of them
+FINALISTS = 6  # refined candidates chosen, refined again and scored on FINAL's points
+FINAL = Pass(points=256, model_every=1, iterations=3, plane=True)
 WINNER_TURNED = Pass(points=128, model_every=1, iterations=3, plane=True)
 
 
@@ -282,14 +282,14 @@ def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = No
     (`half_turns`), and the best score wins. On the 40 pieces of 20 novel-instance scenes the half
     turns cut the pieces registered more than 15 deg off from 10 to 5. Hopeless starts and half turns
     are dropped early (see the passes above); only the `FINALISTS` best candidates are refined and scored
-    on the whole cloud. With point-to-plane ranking passes of 3-5 iterations (same 40 pieces, against
-    point-to-point ones of 8-30): 39 instead of 35 within 15 deg, median 1.75 mm / 1.0 deg instead of
+    on half the cloud, and the winner on the whole of it. With point-to-plane ranking passes of 3-5 iterations (same 40 pieces, against
+    point-to-point ones of 8-30): 39 instead of 35 within 15 deg, median 1.76 mm / 0.94 deg instead of
     2.03 mm / 2.4 deg, in under half the CPU time."""
     if X_guess is not None:
         return icp(observed, model, X_guess, observed_normals=observed_normals)
 
     def run(stage: Pass, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        points, normals = _thinned(observed, observed_normals, stage.points or len(observed))
+        points, normals = _thinned(observed, observed_normals, stage.points)
         return icp_batch(points, model.thinned(stage.model_every), X, stage.iterations, normals, stage.eps, stage.plane)
 
     def score(X: np.ndarray, rms: np.ndarray, every: int = PENALTY_EVERY) -> np.ndarray:
@@ -299,10 +299,11 @@ def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = No
     X, rms = run(COARSE, _best(X, rms, max(keep, SURVIVING_STARTS)))
     X, rms = run(HALF_TURN_SCREEN, _with_half_turns(_best_distinct(X, score(X, rms), keep), model))
     X, _ = run(REFINE, _best(X, score(X, rms), keep))
-    rms = residuals(observed, model, X, observed_normals)  # the finalists are chosen on the whole cloud
+    final_points, final_normals = _thinned(observed, observed_normals, FINAL.points)
+    rms = residuals(final_points, model, X, final_normals)
     X, rms = run(FINAL, _best(X, score(X, rms, every=1), FINALISTS))
     best = X[np.argmin(score(X, rms, every=1))]
-    # the winner's own half turns, on more points: a flip the sparse passes dropped gets a second look
+    # the winner's own half turns, on more points than the screens: a flip they dropped gets a second look
     turned, _ = run(WINNER_TURNED, best @ half_turns(model))
     X = np.concatenate([best[None], turned])
     best = X[np.argmin(score(X, residuals(observed, model, X, observed_normals), every=1))]
