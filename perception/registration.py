@@ -282,9 +282,9 @@ def register(observed: np.ndarray, model: Model, X_guess: np.ndarray | None = No
     (`half_turns`), and the best score wins. On the 40 pieces of 20 novel-instance scenes the half
     turns cut the pieces registered more than 15 deg off from 10 to 5. Hopeless starts and half turns
     are dropped early (see the passes above); only the `FINALISTS` best candidates are refined and scored
-    on half the cloud, and the winner on the whole of it. With point-to-plane ranking passes of 3-5 iterations (same 40 pieces, against
-    point-to-point ones of 8-30): 39 instead of 35 within 15 deg, median 1.76 mm / 0.94 deg instead of
-    2.03 mm / 2.4 deg, in under half the CPU time."""
+    on half the cloud, and the winner on the whole of it. With point-to-plane ranking passes of 3-5
+    iterations (same 40 pieces, against point-to-point ones of 8-30): 39 instead of 35 within 15 deg,
+    median 1.76 mm / 0.94 deg instead of 2.03 mm / 2.4 deg, in under half the CPU time."""
     if X_guess is not None:
         return icp(observed, model, X_guess, observed_normals=observed_normals)
 
