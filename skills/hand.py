@@ -21,6 +21,8 @@ PAD_HALF_X, PAD_HALF_Z = 0.01, 0.012  # the pad area, TCP frame
 PAD_REACH_M = 0.004  # material this close (in x and z) to a pad point carries it
 PAD_TOLERANCE_M = 0.0015  # ... if it is this close to the outermost material on the finger's side
 OPENING_MARGIN_M = 0.02  # open this much wider than the material between the pads
+_PAD_X = np.array([x for x, _ in PAD_POINTS_XZ])
+_PAD_Z = np.array([z for _, z in PAD_POINTS_XZ])
 
 
 def between_pads(points_G: np.ndarray) -> np.ndarray:
@@ -29,13 +31,58 @@ def between_pads(points_G: np.ndarray) -> np.ndarray:
         (np.abs(points_G[:, 1]) < panda.GRIPPER_WIDTH_MAX / 2)
 
 
+class PointSets:
+    """Several sets of points, each in its own grasp's TCP frame, in one array: a planner checks many
+    grasps at once. `points` (T, 3); `owner` (T,): the set each point belongs to, ascending; `count` sets."""
+
+    def __init__(self, points: np.ndarray, owner: np.ndarray, count: int) -> None:
+        self.points, self.owner, self.count = points, owner, count
+        self.sizes = np.bincount(owner, minlength=count)
+        self._starts = (np.cumsum(self.sizes) - self.sizes)[self.sizes > 0]  # each non-empty set's first point
+
+    @classmethod
+    def one(cls, points_G: np.ndarray) -> PointSets:
+        return cls(points_G, np.zeros(len(points_G), dtype=np.intp), 1)
+
+    def subset(self, keep: np.ndarray) -> PointSets:
+        """The points where `keep` ((T,) bool) holds, in the same sets."""
+        return PointSets(self.points[keep], self.owner[keep], self.count)
+
+    def max(self, values: np.ndarray) -> np.ndarray:
+        """(count,) the largest of `values` ((T,), one per point) in each set; -inf in an empty one."""
+        out = np.full(self.count, -np.inf)
+        if len(values):
+            out[self.owner[self._starts]] = np.maximum.reduceat(values, self._starts)
+        return out
+
+
+def pregrasp_widths(sets_G: PointSets) -> np.ndarray:
+    """(count,) `pregrasp_width` of each set of points."""
+    between = between_pads(sets_G.points)
+    widest = sets_G.max(np.where(between, np.abs(sets_G.points[:, 1]), -np.inf))
+    return np.where(widest > -np.inf, np.minimum(panda.GRIPPER_WIDTH_MAX, 2 * widest + OPENING_MARGIN_M),
+                    panda.GRIPPER_WIDTH_MAX)
+
+
 def pregrasp_width(points_G: np.ndarray) -> float:
     """How far to open for a grasp (m): the material between the pads (points in the TCP frame) plus a
     margin, so the fingers do not land on material beside it; fully open when unsure."""
-    between = points_G[between_pads(points_G)]
-    if len(between) == 0:
-        return panda.GRIPPER_WIDTH_MAX
-    return float(min(panda.GRIPPER_WIDTH_MAX, 2 * np.max(np.abs(between[:, 1])) + OPENING_MARGIN_M))
+    return float(pregrasp_widths(PointSets.one(points_G))[0])
+
+
+def pad_contacts(sets_G: PointSets, tolerance: float = PAD_TOLERANCE_M) -> np.ndarray:
+    """(count, 2, len(PAD_POINTS_XZ)) bool: per set of points, per finger (the +y one, the -y one),
+    which pad points press material (`pad_support`)."""
+    between = between_pads(sets_G.points)
+    inside = sets_G if between.all() else sets_G.subset(between)
+    pressed = np.zeros((sets_G.count, 2, len(PAD_POINTS_XZ)), dtype=bool)
+    for finger, side in enumerate((1.0, -1.0)):
+        y = side * inside.points[:, 1]
+        touching = np.flatnonzero(y >= inside.max(y)[inside.owner] - tolerance)  # the finger stops on these
+        x, z = inside.points[touching, 0:1], inside.points[touching, 2:3]
+        point, pad = np.nonzero((np.abs(x - _PAD_X) <= PAD_REACH_M) & (np.abs(z - _PAD_Z) <= PAD_REACH_M))
+        pressed[inside.owner[touching[point]], finger, pad] = True
+    return pressed
 
 
 def pad_support(points_G: np.ndarray, tolerance: float = PAD_TOLERANCE_M) -> tuple[set, set]:
@@ -43,25 +90,35 @@ def pad_support(points_G: np.ndarray, tolerance: float = PAD_TOLERANCE_M) -> tup
     stops at the outermost material between the pads on its side, so a pad point carries only material
     within `tolerance` of that, within `PAD_REACH_M` of it in x and z (a slanted face touches at its
     widest line only)."""
-    inside = points_G[between_pads(points_G)]
-    if len(inside) == 0:
-        return set(), set()
-    out = []
-    for side in (1.0, -1.0):
-        y = side * inside[:, 1]
-        touching = inside[y >= y.max() - tolerance]
-        out.append({(x, z) for x, z in PAD_POINTS_XZ
-                    if np.any((np.abs(touching[:, 0] - x) <= PAD_REACH_M) & (np.abs(touching[:, 2] - z) <= PAD_REACH_M))})
-    return out[0], out[1]
+    plus, minus = pad_contacts(PointSets.one(points_G), tolerance)[0]
+    return ({xz for xz, pressed in zip(PAD_POINTS_XZ, plus) if pressed},
+            {xz for xz, pressed in zip(PAD_POINTS_XZ, minus) if pressed})
+
+
+def _spans_area(pad_points_xz: list[tuple[float, float]]) -> bool:
+    """Whether pad points (x, z) span an area: no line through all of them."""
+    union = np.array(sorted(pad_points_xz)).reshape(-1, 2)
+    return len(union) >= 3 and np.linalg.matrix_rank(union - union.mean(axis=0), tol=1e-4) == 2
+
+
+# Per subset of the pad points (bit i: PAD_POINTS_XZ[i]), whether it spans an area.
+_PAD_BITS = 1 << np.arange(len(PAD_POINTS_XZ))
+_SUBSET_SPANS_AREA = np.array([_spans_area([xz for i, xz in enumerate(PAD_POINTS_XZ) if subset & (1 << i)])
+                               for subset in range(1 << len(PAD_POINTS_XZ))])
+
+
+def contacts_hold_without_pivot(contacts: np.ndarray) -> np.ndarray:
+    """(...) bool, from `pad_contacts` (..., 2, P): both fingers press material and the pad points
+    pressing it span an area."""
+    pressed = contacts[..., 0, :] | contacts[..., 1, :]
+    return np.any(contacts[..., 0, :], axis=-1) & np.any(contacts[..., 1, :], axis=-1) & \
+        _SUBSET_SPANS_AREA[pressed @ _PAD_BITS]
 
 
 def holds_without_pivot(points_G: np.ndarray) -> bool:
     """Whether both fingers press material and the pad points pressing it span an area: no line through
     all of them for the piece to pivot about."""
-    plus, minus = pad_support(points_G)
-    union = np.array(sorted(plus | minus)).reshape(-1, 2)
-    return bool(plus) and bool(minus) and len(union) >= 3 and \
-        np.linalg.matrix_rank(union - union.mean(axis=0), tol=1e-4) == 2
+    return bool(contacts_hold_without_pivot(pad_contacts(PointSets.one(points_G)))[0])
 
 
 # The hand as three boxes in the TCP frame, fingers open: (centre, half extents).

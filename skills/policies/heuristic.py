@@ -14,7 +14,8 @@ until its separation direction lies along the world y axis, the line between the
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from functools import cache
 from typing import Callable
 
 import numpy as np
@@ -24,14 +25,27 @@ from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
 from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
+from hw.panda.limits import GRIPPER_WIDTH_MAX
 from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
-                         PALM_HALF_Y, assembly_sweep, clear_once_assembled, holds_without_pivot, pregrasp_width)
+                         PALM_HALF_Y, PointSets, assembly_sweep, clear_once_assembled, contacts_hold_without_pivot,
+                         pad_contacts, pregrasp_widths)
 
 # The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
 MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
+SPAN_SLACK_M = 0.006  # the pads look at material this far beyond half the widest span
+COLUMN_MARGIN_M = 0.003  # the column the open fingers sweep, grown by this
 MIN_PAD_POINTS = 3
 FLOOR_CLEARANCE_M = 0.004  # fingertips at least this far above the part's lowest observed point
 MIN_CANDIDATE_SPACING_M = 0.01
+OBSTACLE_SAMPLE_STEP = 16  # the obstacle check's first pass looks at every 16th point
+# The finger checks' regions, in cylinder coordinates about the approach line through the TCP (along it:
+# TCP z; across: the distance from it), each grown by NEAR_SLACK_M, far more than the rounding between
+# those coordinates and a grasp frame's: what they may see, so they look at those points only.
+NEAR_SLACK_M = 1e-6
+PADS_ACROSS_M = float(np.hypot(PAD_HALF_X, MAX_SPAN_M / 2 + SPAN_SLACK_M))
+COLUMN_ACROSS_M = float(np.hypot(PAD_HALF_X + COLUMN_MARGIN_M, GRIPPER_WIDTH_MAX / 2 + FINGER_THICK))
+PALM_ACROSS_M = float(np.hypot(PALM_HALF_X, PALM_HALF_Y))
+_TIP_SIGNS = np.array([(sx, sy) for sx in (-1, 1) for sy in (-1, 1)], dtype=float)  # the fingertips' corners
 
 
 def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_z: float) -> float | None:
@@ -41,26 +55,137 @@ def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_
     material under the pads along one line only (skills/hand.py: the piece would pivot about it); an
     obstacle point in the column the open fingers sweep on the way in, or under the palm; fingertips
     below the part's lowest point (the table)."""
-    R, t = X_WG[:3, :3], X_WG[:3, 3]
-    own = (part - t) @ R
+    return finger_fits(X_WG[None, None], part, lambda: obstacles, floor_z)[0]
+
+
+def finger_fits(X_WG: np.ndarray, part: np.ndarray, obstacles: Callable[[], np.ndarray],
+                floor_z: float) -> list[float | None]:
+    """`finger_fit` of K turns at D TCP positions at once: grasps X_WG (D, K, 4, 4), those of one turn
+    with one rotation; scores in the order of X_WG.reshape(-1, 4, 4). `part` and `obstacles()` may hold
+    only the points the checks can see (each check is point by point, in each grasp's frame);
+    `obstacles` is asked only if some grasp's pads fit."""
+    depths, turns = X_WG.shape[:2]
+    rotations, positions = X_WG[0, :, :3, :3], X_WG[:, 0, :3, 3]
+    offsets = np.stack([part - t for t in positions]).reshape(-1, 3)  # as (part - t) for each TCP position
+    own, grasp = [], []  # the points each grasp may have between its pads, in its frame; grasp k * D + d
+    for turn, (depth, point) in enumerate(_maybe_at_pads(rotations, positions, part)):
+        own.append(np.take(offsets, depth * len(part) + point, axis=0) @ rotations[turn])
+        grasp.append(turn * depths + depth)
+    own, grasp = np.concatenate(own), np.concatenate(grasp)
     pads = (np.abs(own[:, 0]) <= PAD_HALF_X) & (np.abs(own[:, 2]) <= PAD_HALF_Z) & \
-        (np.abs(own[:, 1]) < MAX_SPAN_M / 2 + 0.006)
-    if pads.sum() < MIN_PAD_POINTS:
-        return None
-    lo, hi = own[pads, 1].min(), own[pads, 1].max()
-    if hi - lo > MAX_SPAN_M or not holds_without_pivot(own[pads]):
-        return None
-    open_half = pregrasp_width(own[pads]) / 2
-    p = (obstacles - t) @ R
-    x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
-    column = (x <= PAD_HALF_X + 0.003) & (z <= PAD_HALF_Z) & (y >= open_half - 0.003) & (y <= open_half + FINGER_THICK)
+        (np.abs(own[:, 1]) < MAX_SPAN_M / 2 + SPAN_SLACK_M)
+    at_pads = PointSets(own, grasp, turns * depths) if pads.all() else PointSets(own[pads], grasp[pads], turns * depths)
+    lo, hi = -at_pads.max(-at_pads.points[:, 1]), at_pads.max(at_pads.points[:, 1])
+    fits = (at_pads.sizes >= MIN_PAD_POINTS) & ~(hi - lo > MAX_SPAN_M)
+    fits &= contacts_hold_without_pivot(pad_contacts(at_pads))
+    scores: list[float | None] = [None] * (turns * depths)
+    if not fits.any():
+        return scores
+    fitting = np.flatnonzero(fits)
+    open_half = pregrasp_widths(at_pads)[fitting] / 2
+    X_fit = X_WG.swapaxes(0, 1).reshape(-1, 4, 4)[fitting]
+    for k in fitting[_fingers_come_down_clear(X_fit, open_half, obstacles(), floor_z)]:
+        turn, depth = divmod(int(k), depths)
+        scores[depth * turns + turn] = -(hi[k] - lo[k] + abs(hi[k] + lo[k]) / 2) / MAX_SPAN_M  # a narrow pinch, centred
+    return scores
+
+
+def _maybe_at_pads(rotations: np.ndarray, positions: np.ndarray, part: np.ndarray
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per turn, (depth, point) index pairs, ascending: the points in the pad area of the grasp at that
+    depth and perhaps a few more (grasps: turns `rotations` (K, 3, 3) about one approach axis at TCP
+    `positions` (D, 3) along it; their coordinates worked out with other roundings, the area grown by
+    NEAR_SLACK_M)."""
+    axes = rotations.transpose(0, 2, 1).reshape(-1, 3)  # (3K, 3): each turn's x, y, z axes
+    coords = (axes @ part.T).reshape(len(rotations), 3, len(part))  # (K, 3, N), less the TCP's
+    tcp = (axes @ positions.T).reshape(len(rotations), 3, len(positions))  # (K, 3, D)
+    across = np.ones((len(rotations), len(part)), dtype=bool)  # (K, N): x and y within the pads, any depth
+    for axis, half in ((0, PAD_HALF_X), (1, MAX_SPAN_M / 2 + SPAN_SLACK_M)):
+        low = tcp[:, axis].min(axis=1, keepdims=True) - half - NEAR_SLACK_M
+        high = tcp[:, axis].max(axis=1, keepdims=True) + half + NEAR_SLACK_M
+        across &= (coords[:, axis] >= low) & (coords[:, axis] <= high)
+    along = np.abs(coords[0, 2] - tcp[0, 2][:, None]) <= PAD_HALF_Z + NEAR_SLACK_M  # (D, N): z, each depth
+    out = []
+    for turn_across in across:
+        points = np.flatnonzero(turn_across)
+        depth, which = np.nonzero(along[:, points])
+        out.append((depth, points[which]))
+    return out
+
+
+def _fingers_come_down_clear(X_WG: np.ndarray, open_half: np.ndarray, obstacles: np.ndarray,
+                             floor_z: float) -> np.ndarray:
+    """(K,) bool per grasp (K, 4, 4) opened `open_half` (K,) wide each side: its fingertips above the floor,
+    no obstacle point in the column its open fingers sweep on the way in or under its palm. A sparse
+    sample of the obstacles first: most grasps that hit them hit it there too."""
+    clear = _tips_above(X_WG, open_half, floor_z)
+    for sample in (obstacles[::OBSTACLE_SAMPLE_STEP], obstacles):
+        still = np.flatnonzero(clear)
+        clear[still] = ~_hits(X_WG[still], open_half[still], sample)
+    return clear
+
+
+def _tips_above(X_WG: np.ndarray, open_half: np.ndarray, floor_z: float) -> np.ndarray:
+    """(K,) bool: the open fingertips of each grasp at least FLOOR_CLEARANCE_M above `floor_z`."""
+    R, t = X_WG[:, :3, :3], X_WG[:, :3, 3]
+    tips = np.empty((len(X_WG), len(_TIP_SIGNS), 3))
+    tips[..., 0] = _TIP_SIGNS[:, 0] * PAD_HALF_X
+    tips[..., 1] = _TIP_SIGNS[:, 1] * (open_half[:, None] + FINGER_THICK)
+    tips[..., 2] = PAD_HALF_Z
+    tips_z = (np.matmul(tips, R.transpose(0, 2, 1)) + t[:, None])[..., 2]
+    return ~(tips_z.min(axis=1) < floor_z + FLOOR_CLEARANCE_M)
+
+
+def _hits(X_WG: np.ndarray, open_half: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """(K,) bool: an obstacle point in the column each grasp's open fingers sweep, or under its palm."""
+    p = np.matmul(obstacles - X_WG[:, None, :3, 3], X_WG[:, :3, :3])
+    x, y, z = np.abs(p[..., 0]), np.abs(p[..., 1]), p[..., 2]
+    half = open_half[:, None]
+    column = (x <= PAD_HALF_X + COLUMN_MARGIN_M) & (z <= PAD_HALF_Z) & (y >= half - COLUMN_MARGIN_M) & \
+        (y <= half + FINGER_THICK)
     palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X) & (y <= PALM_HALF_Y)
-    if np.any(column | palm):
-        return None
-    tips = np.array([[sx * PAD_HALF_X, sy * (open_half + FINGER_THICK), PAD_HALF_Z] for sx in (-1, 1) for sy in (-1, 1)])
-    if (tips @ R.T + t)[:, 2].min() < floor_z + FLOOR_CLEARANCE_M:
-        return None
-    return -(hi - lo + abs(hi + lo) / 2) / MAX_SPAN_M  # a narrow pinch, centred between the pads
+    return np.any(column | palm, axis=1)
+
+
+class _ApproachLine:
+    """Points in cylinder coordinates about the line through a sampled contact along its approach axis:
+    along it, and the square of the distance from it."""
+
+    def __init__(self, points: np.ndarray, contact: np.ndarray, approach: np.ndarray) -> None:
+        offset = points - contact
+        self.points = points
+        self.along = offset @ approach
+        self.across_sq = np.einsum("ij,ij->i", offset, offset) - self.along ** 2
+
+    def near(self, depths_m: list[float], regions: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+        """The points in any of the `regions` about a TCP at any of `depths_m` along the line: (from, to
+        along the approach relative to the TCP, the largest distance from the line), grown by NEAR_SLACK_M."""
+        inside = np.zeros(len(self.points), dtype=bool)
+        for z_from, z_to, across in regions:
+            inside |= (self.along >= np.min(depths_m) + z_from - NEAR_SLACK_M) & \
+                (self.along <= np.max(depths_m) + z_to + NEAR_SLACK_M) & (self.across_sq <= (across + NEAR_SLACK_M) ** 2)
+        return self.points[inside]
+
+
+PAD_REGION = ((-PAD_HALF_Z, PAD_HALF_Z, PADS_ACROSS_M),)
+OBSTACLE_REGIONS = ((-np.inf, PAD_HALF_Z, COLUMN_ACROSS_M), (-FINGER_LEN - PALM_DEPTH, -FINGER_LEN, PALM_ACROSS_M))
+
+
+class _FingerChecks:
+    """`finger_fits` for one part's grasp search: its material, the obstacles and the floor, of which each
+    sampled contact's grasps look only at the points near its approach line (the column the open fingers
+    sweep has no end behind the hand: the obstacles are looked at only when some grasp's pads fit)."""
+
+    def __init__(self, material: np.ndarray, obstacles: np.ndarray, floor_z: float) -> None:
+        self._material, self._obstacles, self._floor_z = material, obstacles, floor_z
+
+    def scores(self, X_WG: np.ndarray, contact: np.ndarray, approach: np.ndarray,
+               depths_m: list[float]) -> list[float | None]:
+        """`finger_fits` of grasps (D, K, 4, 4) approaching `contact` along `approach`, their TCPs
+        `depths_m` (D,) past it."""
+        return finger_fits(X_WG, _ApproachLine(self._material, contact, approach).near(depths_m, PAD_REGION),
+                           lambda: _ApproachLine(self._obstacles, contact, approach).near(depths_m, OBSTACLE_REGIONS),
+                           self._floor_z)
 
 
 class HeuristicParams(BaseModel):
@@ -118,6 +243,29 @@ def _pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return pose
 
 
+@cache
+def _turn_sines_cosines(count: int, step_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """(count,) each: sin and cos of the turns' angles, k * `step_deg`."""
+    angles = [np.radians(k * step_deg) for k in range(count)]
+    return np.array([np.sin(a) for a in angles]), np.array([np.cos(a) for a in angles])
+
+
+def _turn_rotations(approach: np.ndarray, x_axis: np.ndarray, count: int, step_deg: float) -> np.ndarray:
+    """(count, 3, 3) grasp rotations (columns x, y, z = the approach), the x-axis turned about the
+    approach in `step_deg` steps: skills.geometry.rotation_about's Rodrigues formula, all turns at once."""
+    sin, cos = _turn_sines_cosines(count, step_deg)
+    k = np.array([[0, -approach[2], approach[1]], [approach[2], 0, -approach[0]], [-approach[1], approach[0], 0]])
+    turns = np.eye(3) + sin[:, None, None] * k + np.matmul((1 - cos)[:, None, None] * k, k)
+    x_k = np.matmul(turns, x_axis)
+    return np.stack([x_k, _cross(approach, x_k), np.broadcast_to(approach, x_k.shape)], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.cross of 3-vectors (..., 3), the same products and differences, without its overhead."""
+    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 class HeuristicPolicy(Policy):
     name = "heuristic"
     Params = HeuristicParams
@@ -152,16 +300,22 @@ class HeuristicPolicy(Policy):
         raise PlanningError(f"part {part!r}: {p.tries} sampled approach axes all pointed up from below")
 
     def _turns(self, part: str, contact: np.ndarray, approach: np.ndarray, x_axis: np.ndarray,
-               count: int, extra_depth: float = 0.0) -> list[GraspPose]:
+               count: int) -> list[GraspPose]:
         """`count` turns of the x-axis about the approach, `candidate_step_deg` apart."""
-        p = self.params
-        position = contact + (p.grasp_depth_m + extra_depth) * approach
-        out = []
-        for k in range(count):
-            x_k = rotation_about(approach, np.radians(k * p.candidate_step_deg)) @ x_axis
-            rotation = np.column_stack([x_k, np.cross(approach, x_k), approach])
-            out.append(GraspPose(part=part, X_WG=_pose(rotation, position), contact_point=contact))
-        return out
+        poses = self._turn_poses(_turn_rotations(approach, x_axis, count, self.params.candidate_step_deg),
+                                 contact, approach, [self.params.grasp_depth_m])
+        return [GraspPose(part=part, X_WG=X_WG.copy(), contact_point=contact) for X_WG in poses[0]]
+
+    @staticmethod
+    def _turn_poses(rotations: np.ndarray, contact: np.ndarray, approach: np.ndarray,
+                    depths_m: list[float]) -> np.ndarray:
+        """(D, K, 4, 4) TCP poses of the turns (rotations (K, 3, 3), `_turn_rotations`), each TCP at one of
+        the depths past `contact`."""
+        poses = np.zeros((len(depths_m), len(rotations), 4, 4))
+        poses[..., :3, :3] = rotations
+        poses[..., :3, 3] = (contact + np.array(depths_m)[:, None] * approach)[:, None]
+        poses[..., 3, 3] = 1.0
+        return poses
 
     def grasp_candidates(self, part: str, cloud: PartCloud, rng: np.random.Generator,
                          obstacles: np.ndarray | None = None, registered: Registered | None = None) -> list[GraspPose]:
@@ -185,7 +339,9 @@ class HeuristicPolicy(Policy):
         material = cloud.points if registered is None else np.concatenate([cloud.points, registered.points])
         obstacles = material if obstacles is None else obstacles
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
+        checks = _FingerChecks(material, obstacles, floor)
         step = max(1, round(360.0 / p.candidate_step_deg))
+        depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]  # the deeper ones if none fits
         fitting: list[GraspPose] = []
         clear: list[bool] = []  # per fitting candidate: its hand clears the other piece once assembled
         for _ in range(p.fit_tries):
@@ -193,12 +349,13 @@ class HeuristicPolicy(Policy):
                 break
             index, approach = self._sample_approach(part, cloud, eligible, rng)
             contact = np.asarray(cloud.points[index], dtype=np.float64)
-            x_axis = _random_perpendicular(approach, rng)
-            for extra in (0.0, *p.deeper_m):
-                turns = [replace(g, score=s) for g in self._turns(part, contact, approach, x_axis, step, extra)
-                         if (s := finger_fit(g.X_WG, material, obstacles, floor)) is not None]
-                if turns:
-                    break
+            rotations = _turn_rotations(approach, _random_perpendicular(approach, rng), step, p.candidate_step_deg)
+            poses = self._turn_poses(rotations, contact, approach, depths)
+            scores = checks.scores(poses, contact, approach, depths)
+            turns = next(([GraspPose(part=part, X_WG=X_WG.copy(), contact_point=contact, score=score)
+                           for X_WG, score in zip(at_depth, scores[d * step:(d + 1) * step]) if score is not None]
+                          for d, at_depth in enumerate(poses)
+                          if any(s is not None for s in scores[d * step:(d + 1) * step])), [])
             if not turns or any(np.linalg.norm(contact - g.contact_point) <= MIN_CANDIDATE_SPACING_M for g in fitting):
                 continue
             clearing = [g for g in turns if registered is None or registered.clears(g.X_WG)]

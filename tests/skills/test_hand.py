@@ -1,8 +1,8 @@
 """The hand model the grasp planners share (skills/hand.py)."""
 import numpy as np
 
-from skills.hand import (PAD_POINTS_XZ, clear_once_assembled, hands_collide, holds_without_pivot, pad_support,
-                         pregrasp_width)
+from skills.hand import (PAD_POINTS_XZ, PointSets, clear_once_assembled, contacts_hold_without_pivot, hands_collide,
+                         holds_without_pivot, pad_contacts, pad_support, pregrasp_width, pregrasp_widths)
 
 
 def _wall(top_z: float, thickness: float = 0.005, slant: float = 0.0) -> np.ndarray:
@@ -63,3 +63,17 @@ def test_a_hand_is_clear_once_assembled_only_if_the_other_piece_never_passes_thr
     beside = hand.copy()
     beside[:3, 3] += [0.0, 0.05, 0.0]
     assert not clear_once_assembled(hand, [other], [beside], np.zeros((1, 3)), 0.005)
+
+
+def test_the_batched_checks_are_those_of_each_set_alone():
+    rng = np.random.default_rng(3)
+    sets = [_wall(-0.015), _wall(0.002), _wall(-0.015, slant=0.3), np.array([[0.0, 0.0, 0.2]]), np.zeros((0, 3)),
+            rng.uniform(-0.03, 0.03, size=(300, 3))]
+    batch = PointSets(np.concatenate(sets), np.repeat(np.arange(len(sets)), [len(s) for s in sets]), len(sets))
+    contacts = pad_contacts(batch)
+    for k, points in enumerate(sets):
+        plus, minus = pad_support(points)
+        assert {xz for xz, pressed in zip(PAD_POINTS_XZ, contacts[k, 0]) if pressed} == plus
+        assert {xz for xz, pressed in zip(PAD_POINTS_XZ, contacts[k, 1]) if pressed} == minus
+        assert contacts_hold_without_pivot(contacts[k]) == holds_without_pivot(points)
+        assert pregrasp_widths(batch)[k] == pregrasp_width(points)

@@ -215,3 +215,62 @@ def test_with_a_registered_part_the_grasps_with_the_shortest_lever_come_first():
         levers = [_lever(g.X_WG, centre) for g in plan.candidates[arm]]
         assert levers == sorted(levers)
         assert levers[0] < np.median([_lever(g.X_WG, centre) for g in blind.candidates[arm]])
+
+
+def test_the_turns_are_rodrigues_turns_of_the_x_axis_exactly():
+    from skills.geometry import rotation_about
+    from skills.policies.heuristic import _turn_rotations
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        approach = rng.normal(size=3)
+        approach /= np.linalg.norm(approach)
+        x_axis = np.cross(approach, rng.normal(size=3))
+        x_axis /= np.linalg.norm(x_axis)
+        for k, rotation in enumerate(_turn_rotations(approach, x_axis, 6, 60.0)):
+            x_k = rotation_about(approach, np.radians(k * 60.0)) @ x_axis
+            np.testing.assert_array_equal(rotation, np.column_stack([x_k, np.cross(approach, x_k), approach]))
+
+
+def test_finger_fits_of_turns_at_depths_are_each_grasps_finger_fit_exactly():
+    from skills.policies.heuristic import _turn_rotations, finger_fits
+    cup = open_cup([0.0, 0.0, 0.0])
+    rng = np.random.default_rng(6)
+    checked = 0
+    for index in rng.choice(len(cup.points), 40, replace=False):
+        approach = -cup.normals[index]
+        x_axis = np.cross(approach, rng.normal(size=3))
+        rotations = _turn_rotations(approach, x_axis / np.linalg.norm(x_axis), 6, 60.0)
+        poses = np.zeros((3, 6, 4, 4))
+        poses[..., :3, :3] = rotations
+        poses[..., :3, 3] = (cup.points[index] + np.array([0.01, 0.016, 0.022])[:, None] * approach)[:, None]
+        poses[..., 3, 3] = 1.0
+        batch = finger_fits(poses, cup.points, lambda: cup.points, 0.0)
+        alone = [finger_fit(X, cup.points, cup.points, 0.0) for X in poses.reshape(-1, 4, 4)]
+        assert batch == alone == [_plain_finger_fit(X, cup.points, cup.points, 0.0) for X in poses.reshape(-1, 4, 4)]
+        checked += sum(s is not None for s in alone)
+    assert checked > 0, "some grasps fit"
+
+
+def _plain_finger_fit(X_WG, part, obstacles, floor_z):
+    """finger_fit as one grasp's straightforward checks on every point: what the batched one must equal."""
+    from skills.hand import FINGER_LEN, FINGER_THICK, PALM_DEPTH, PALM_HALF_X, PALM_HALF_Y, holds_without_pivot, \
+        pregrasp_width
+    R, t = X_WG[:3, :3], X_WG[:3, 3]
+    own = (part - t) @ R
+    pads = (np.abs(own[:, 0]) <= 0.01) & (np.abs(own[:, 2]) <= 0.012) & (np.abs(own[:, 1]) < 0.068 / 2 + 0.006)
+    if pads.sum() < 3:
+        return None
+    lo, hi = own[pads, 1].min(), own[pads, 1].max()
+    if hi - lo > 0.068 or not holds_without_pivot(own[pads]):
+        return None
+    open_half = pregrasp_width(own[pads]) / 2
+    p = (obstacles - t) @ R
+    x, y, z = np.abs(p[:, 0]), np.abs(p[:, 1]), p[:, 2]
+    column = (x <= 0.01 + 0.003) & (z <= 0.012) & (y >= open_half - 0.003) & (y <= open_half + FINGER_THICK)
+    palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X) & (y <= PALM_HALF_Y)
+    if np.any(column | palm):
+        return None
+    tips = np.array([[sx * 0.01, sy * (open_half + FINGER_THICK), 0.012] for sx in (-1, 1) for sy in (-1, 1)])
+    if (tips @ R.T + t)[:, 2].min() < floor_z + 0.004:
+        return None
+    return -(hi - lo + abs(hi + lo) / 2) / 0.068
