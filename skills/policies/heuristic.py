@@ -149,13 +149,14 @@ def _hits(X_WG: np.ndarray, open_half: np.ndarray, obstacles: np.ndarray) -> np.
 
 class _ApproachLine:
     """Points in cylinder coordinates about the line through a sampled contact along its approach axis:
-    along it, and the square of the distance from it."""
+    along it, and the square of the distance from it (from the points' squared norms, worked out once)."""
 
-    def __init__(self, points: np.ndarray, contact: np.ndarray, approach: np.ndarray) -> None:
-        offset = points - contact
+    def __init__(self, points: np.ndarray, squared_norms: np.ndarray, contact: np.ndarray,
+                 approach: np.ndarray) -> None:
+        projected = points @ np.column_stack([approach, contact])
         self.points = points
-        self.along = offset @ approach
-        self.across_sq = np.einsum("ij,ij->i", offset, offset) - self.along ** 2
+        self.along = projected[:, 0] - contact @ approach
+        self.across_sq = squared_norms - 2 * projected[:, 1] + contact @ contact - self.along ** 2
 
     def near(self, depths_m: list[float], regions: tuple[tuple[float, float, float], ...]) -> np.ndarray:
         """The points in any of the `regions` about a TCP at any of `depths_m` along the line: (from, to
@@ -178,14 +179,15 @@ class _FingerChecks:
 
     def __init__(self, material: np.ndarray, obstacles: np.ndarray, floor_z: float) -> None:
         self._material, self._obstacles, self._floor_z = material, obstacles, floor_z
+        self._material_sq, self._obstacles_sq = (np.einsum("ij,ij->i", p, p) for p in (material, obstacles))
 
     def scores(self, X_WG: np.ndarray, contact: np.ndarray, approach: np.ndarray,
                depths_m: list[float]) -> list[float | None]:
         """`finger_fits` of grasps (D, K, 4, 4) approaching `contact` along `approach`, their TCPs
         `depths_m` (D,) past it."""
-        return finger_fits(X_WG, _ApproachLine(self._material, contact, approach).near(depths_m, PAD_REGION),
-                           lambda: _ApproachLine(self._obstacles, contact, approach).near(depths_m, OBSTACLE_REGIONS),
-                           self._floor_z)
+        material = _ApproachLine(self._material, self._material_sq, contact, approach)
+        return finger_fits(X_WG, material.near(depths_m, PAD_REGION), lambda: _ApproachLine(
+            self._obstacles, self._obstacles_sq, contact, approach).near(depths_m, OBSTACLE_REGIONS), self._floor_z)
 
 
 class HeuristicParams(BaseModel):
