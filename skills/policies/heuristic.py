@@ -21,11 +21,11 @@ from typing import Callable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hw.panda.limits import GRIPPER_WIDTH_MAX
 from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
 from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
-from hw.panda.limits import GRIPPER_WIDTH_MAX
 from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
                          PALM_HALF_Y, PointSets, assembly_sweep, clear_once_assembled, contacts_hold_without_pivot,
                          pad_contacts, pregrasp_widths)
