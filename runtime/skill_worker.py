@@ -97,10 +97,10 @@ class SkillWorker:
         if not self.busy:
             return ""
         frame = sys._current_frames().get(self._thread.ident)
-        while frame is not None:
+        while frame is not None:  # (a generator's frame may end the chain early: its qualname names its function)
             where = _own_code(frame.f_code.co_filename)
-            if where and not frame.f_code.co_name.startswith("<"):  # a genexpr: name its function
-                return f"{where}:{frame.f_code.co_name} (line {frame.f_lineno})"
+            if where:
+                return f"{where}:{frame.f_code.co_qualname} (line {frame.f_lineno})"
             frame = frame.f_back
         return "native code"
 

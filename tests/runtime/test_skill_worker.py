@@ -38,12 +38,14 @@ def test_a_long_step_does_not_block_the_caller_and_names_what_it_computes():
 
     w = SkillWorker(body(), "spin")
     w.resume()
-    t0 = time.perf_counter()
-    assert not w.wait(0.05)
-    assert time.perf_counter() - t0 < 0.5
-    assert w.busy and w.computing_for_s() > 0.0
-    assert "test_skill_worker.py:spin_forever" in w.activity()
-    w.cancel()
+    try:
+        t0 = time.perf_counter()
+        assert not w.wait(0.05)
+        assert time.perf_counter() - t0 < 0.5
+        assert w.busy and w.computing_for_s() > 0.0
+        assert "test_skill_worker.py:spin_forever" in w.activity()
+    finally:
+        w.cancel()
     deadline = time.perf_counter() + 1.0
     while w._thread.is_alive() and time.perf_counter() < deadline:
         time.sleep(0.01)
