@@ -73,7 +73,7 @@ class ControlLoop:
         t_end = ctl.now + self.max_sim_time_s
         deadline = last_tick = clock()
         try:
-            with _switch_interval(self.period_s / 4 if self.realtime else None):
+            with _switch_interval(self.period_s / 20 if self.realtime else None):
                 while machine.end is None and ctl.now < t_end:
                     t0 = clock()
                     timing.tick_wall_s.append(t0 - last_tick)
