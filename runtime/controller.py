@@ -20,6 +20,7 @@ import numpy as np
 from hw.backend import Backend
 from hw.types import ArmState, Frame, GripperCommand, JointCommand
 from runtime.config.schema import RobotConfig
+from runtime.skill_worker import SkillCancelled
 from runtime.trajectory import JointTrajectory
 
 
@@ -52,8 +53,6 @@ class Controller:
     def _check_caller(self) -> None:
         caller = threading.get_ident()
         if caller != self._control_thread and caller != self._commander:
-            from runtime.skill_worker import SkillCancelled
-
             raise SkillCancelled(f"thread {threading.current_thread().name} may not command the arms")
 
     # --- goals (what skills set) -------------------------------------------------------------

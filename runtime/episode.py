@@ -16,8 +16,8 @@ import numpy as np
 import rerun as rr
 import yaml
 
-from runtime.config.schema import RobotConfig, StateConfig
 from runtime.assembly_metrics import fill_verdict, judge
+from runtime.config.schema import RobotConfig, StateConfig
 from runtime.controller import Controller
 from runtime.kinematics import Kinematics
 from runtime.loop import ControlLoop, LoopTiming, halt
@@ -68,6 +68,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     stop = stop or StopFlag()
     timing = LoopTiming()
+    realtime = cfg.clock == "realtime"
 
     def check_stop() -> None:  # between the set-up steps, which run before the loop checks it
         if stop.requested:
@@ -111,7 +112,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                          + (f": {tr.reason}" if tr.reason else ""))
 
         machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, on_transition, on_enter,
-                              on_worker=controller.grant, realtime=cfg.clock == "realtime")
+                              on_worker=controller.grant, realtime=realtime)
         ControlLoop(cfg.clock, controller, machine, recorder, scene, services, stop, cfg.task.max_sim_time_s,
                     timing).run()
         end = machine.end
@@ -142,7 +143,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             machine.cancel()
         if controller is not None and status != "succeeded":
             try:
-                halt(controller, recorder, scene, stop, realtime=cfg.clock == "realtime")
+                halt(controller, recorder, scene, stop, realtime=realtime)
             except Exception:  # noqa: BLE001 - a halt that fails must not hide the verdict
                 recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
         verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,
@@ -152,8 +153,9 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                 judge(verdict, fill_verdict(verdict, backend.truth(), ctx.task.asset, cfg, ctx.task.parts), cfg)
             except Exception:  # noqa: BLE001 - a metric that fails must not lose the verdict
                 recorder.event("computing the assembly metrics failed:\n" + traceback.format_exc(), "ERROR")
-        recorder.event(f"verdict: {verdict.status}" + (f" in {verdict.failed_state}" if verdict.failed_state else "")
-                       + f": {verdict.reason}", "INFO" if verdict.status == "succeeded" else "ERROR", path="/task/verdict")
+        where = f" in {verdict.failed_state}" if verdict.failed_state else ""
+        recorder.event(f"verdict: {verdict.status}{where}: {verdict.reason}",
+                       "INFO" if verdict.status == "succeeded" else "ERROR", path="/task/verdict")
         recorder.log("/metrics/verdict", rr.TextDocument(f"```json\n{verdict.to_json()}\n```", media_type="text/markdown"))
         verdict.write(run_dir / "verdict.json")
         recorder.close()

@@ -140,7 +140,6 @@ class ControlLoop:
                               + (f" while the skill was computing {doing}" if doing else "") + "; arms halted")
 
 
-
 @contextmanager
 def _switch_interval(seconds: float | None):
     """In real time, make the interpreter hand the lock to the control thread within `seconds` of its

@@ -2,8 +2,8 @@
 
 Each state runs one skill, its body on a worker thread (runtime/skill_worker.py). When the skill ends (or
 its state times out), its outcome picks the next state through `transitions:`; a failed or timed-out state
-is first retried `retries` times (the skill sees the attempt number in `ctx.attempt`, so a pick can try its next grasp candidate). The terminal states are
-`done` (the task succeeded) and `fail`."""
+is first retried `retries` times (the skill sees the attempt number in `ctx.attempt`, so a pick can try its
+next grasp candidate). The terminal states are `done` (the task succeeded) and `fail`."""
 from __future__ import annotations
 
 from dataclasses import dataclass

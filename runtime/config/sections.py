@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from runtime.config.errors import Loc, describe
 from runtime.config.schema import TERMINALS, RobotConfig
 from runtime.registry import ResolveError, resolve_skill
+from skills.base import GripperForceLimit
 
 
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
@@ -67,10 +68,6 @@ def _timing(cfg: RobotConfig) -> list[tuple[Loc, str]]:
 def _gripper_forces(params: Any, loc: Loc, cfg: RobotConfig) -> list[tuple[Loc, str]]:
     """A skill's gripper force above `controller.gripper.max_force_n` would be capped there without a word:
     the config says what runs, so it is an error naming both (parameters marked `GripperForceN`)."""
-    from pydantic import BaseModel
-
-    from skills.base import GripperForceLimit
-
     cap, problems = cfg.controller.gripper.max_force_n, []
     if isinstance(params, BaseModel):
         for name, spec in type(params).model_fields.items():
