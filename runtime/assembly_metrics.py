@@ -77,6 +77,12 @@ def contact_problems(contacts, parts: dict[str, str]) -> tuple[list[str], bool]:
     return sorted(set(bad)), robots_touch
 
 
+def counted_contacts(bad: list[str], strict: bool) -> list[str]:
+    """The bad contacts a metric counts: strictly all of them, by the paper's only a gripper on the other
+    piece (`arm:` entries; robot-robot contacts have none)."""
+    return bad if strict else [b for b in bad if ":" in b]
+
+
 def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> AssemblyMetrics:
     """The verdict's metrics at the current instant. `parts`: arm -> piece name (arm order = piece order)."""
     names = list(parts.values())
@@ -85,10 +91,9 @@ def assembly_metrics(truth: GroundTruth, asset, parts: dict[str, str]) -> Assemb
     if getattr(asset, "kind", "") == "bottle_cap":
         dq = axis_tilt_deg(poses[names[0]], poses[names[1]])
     bad, robots_touch = contact_problems(truth.contacts(), parts)
-    gripper_piece = [b for b in bad if ":" in b]
     size = object_size(asset)
-    paper = dp <= PAPER_DP_FRACTION * size and dq <= PAPER_DQ_DEG and not gripper_piece
-    strict = dp <= STRICT_DP_M and dq <= STRICT_DQ_DEG and not bad and not robots_touch
+    paper = dp <= PAPER_DP_FRACTION * size and dq <= PAPER_DQ_DEG and not counted_contacts(bad, strict=False)
+    strict = dp <= STRICT_DP_M and dq <= STRICT_DQ_DEG and not counted_contacts(bad, strict=True) and not robots_touch
     return AssemblyMetrics(dp, dq, bad, robots_touch, size, bool(paper), bool(strict))
 
 
@@ -124,7 +129,7 @@ def shortfall(m: AssemblyMetrics, criterion: str) -> str:
     dq_max = STRICT_DQ_DEG if strict else PAPER_DQ_DEG
     why = [f"the pieces are {m.delta_p_m * 100:.1f} cm / {m.delta_q_deg:.1f} deg apart "
            f"(at most {dp_max * 100:.1f} cm / {dq_max:g} deg)"]
-    contacts = m.bad_contacts if strict else [c for c in m.bad_contacts if ":" in c]
+    contacts = counted_contacts(m.bad_contacts, strict)
     if contacts:
         why.append("bad contact" + ("s" if len(contacts) > 1 else "") + ": "
                    + ", ".join(describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in contacts))
