@@ -36,13 +36,20 @@ def _seen_from(mesh: trimesh.Trimesh, X_WP: np.ndarray, camera: np.ndarray, rng)
     return points @ X_WP[:3, :3].T + X_WP[:3, 3], normals @ X_WP[:3, :3].T
 
 
-def test_a_partial_view_of_a_shell_registers_within_millimetres():
-    rng = np.random.default_rng(0)
+def _tilted_shard_seen(rng) -> tuple[trimesh.Trimesh, np.ndarray, np.ndarray, np.ndarray]:
+    """The mug shard turned and lifted above the table, and what the overhead camera sees of it
+    (mesh, X_WP, points, normals)."""
     mesh = _mug_shard()
     X_WP = np.eye(4)
     X_WP[:3, :3] = Rotation.from_euler("xyz", [10, -20, 130], degrees=True).as_matrix()
     X_WP[:3, 3] = [0.1, -0.2, 0.05]
     seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    return mesh, X_WP, seen, seen_normals
+
+
+def test_a_partial_view_of_a_shell_registers_within_millimetres():
+    rng = np.random.default_rng(0)
+    mesh, X_WP, seen, seen_normals = _tilted_shard_seen(rng)
     assert len(seen) > 500
     model_points, model_normals = sample_surface(mesh, 2048, rng)
     X, rms = register(seen[::4], Model(model_points, model_normals), starts=64, seed=0,
@@ -158,11 +165,7 @@ def test_batched_icp_gives_each_start_what_its_own_icp_gives():
 
 def test_point_to_plane_steps_settle_in_a_few_iterations_where_point_to_point_crawls():
     rng = np.random.default_rng(6)
-    mesh = _mug_shard()
-    X_WP = np.eye(4)
-    X_WP[:3, :3] = Rotation.from_euler("xyz", [10, -20, 130], degrees=True).as_matrix()
-    X_WP[:3, 3] = [0.1, -0.2, 0.05]
-    seen, seen_normals = _seen_from(mesh, X_WP, np.array([0.55, 0.0, 0.75]), rng)
+    mesh, X_WP, seen, seen_normals = _tilted_shard_seen(rng)
     model = Model(*sample_surface(mesh, 2048, rng))
     guess = X_WP.copy()  # 10 deg about the world's z (the shell's turn about its own axis) and 9 mm off
     guess[:3, :3] = Rotation.from_euler("z", 10, degrees=True).as_matrix() @ guess[:3, :3]

@@ -48,22 +48,28 @@ def test_ready_tcp_of_each_arm_is_in_front_of_its_base_pointing_down(kin):
     assert np.allclose(left[:3, 2], [0, 0, -1], atol=1e-6) and np.allclose(right[:3, 2], [0, 0, -1], atol=1e-6)
 
 
-def test_ik_round_trips_fk_within_tolerance_and_limits(kin):
-    rng = np.random.default_rng(3)
-    pos_tol, rot_tol = 1e-3, np.radians(1.0)
+def ik_round_trips(kin, arm: str, rng, tries: int, sample_range, q_min, q_max, pos_tol: float,
+                   rot_tol: float) -> int:
+    """IK from a perturbed seed back to the TCP pose of random joints drawn in `sample_range`: every solution
+    within the tolerances and `q_min`/`q_max`; returns how many were solved."""
     solved = 0
-    for _ in range(40):
-        q_true = rng.uniform(limits.Q_MIN + 0.3, limits.Q_MAX - 0.3)
-        X = kin.tcp_pose("left", q_true)
-        seed = np.clip(q_true + rng.normal(0.0, 0.3, 7), limits.Q_MIN, limits.Q_MAX)
-        q = kin.solve_ik("left", X, seed, pos_tol, rot_tol)
+    for _ in range(tries):
+        q_true = rng.uniform(*sample_range)
+        X = kin.tcp_pose(arm, q_true)
+        q = kin.solve_ik(arm, X, np.clip(q_true + rng.normal(0.0, 0.3, 7), q_min, q_max), pos_tol, rot_tol)
         if q is None:
             continue
         solved += 1
-        X_q = kin.tcp_pose("left", q)
+        X_q = kin.tcp_pose(arm, q)
         assert np.linalg.norm(X_q[:3, 3] - X[:3, 3]) <= pos_tol
         assert rotation_angle(X_q[:3, :3].T @ X[:3, :3]) <= rot_tol + 1e-9
-        assert np.all(q >= limits.Q_MIN) and np.all(q <= limits.Q_MAX)
+        assert np.all(q >= q_min) and np.all(q <= q_max)
+    return solved
+
+
+def test_ik_round_trips_fk_within_tolerance_and_limits(kin):
+    solved = ik_round_trips(kin, "left", np.random.default_rng(3), 40, (limits.Q_MIN + 0.3, limits.Q_MAX - 0.3),
+                            limits.Q_MIN, limits.Q_MAX, 1e-3, np.radians(1.0))
     assert solved >= 38
 
 
@@ -212,21 +218,8 @@ def test_reach_bound_rejects_far_poses_without_iterating(kin, monkeypatch):
 
 
 def test_ik_with_tightened_limits_and_precise_tolerances_stays_within_both(tilted):
-    rng = np.random.default_rng(9)
-    pos_tol, rot_tol = 1e-4, np.radians(0.2)
-    solved = 0
-    for _ in range(30):
-        q_true = rng.uniform(tilted._q_min, tilted._q_max)
-        X = tilted.tcp_pose("arm", q_true)
-        q = tilted.solve_ik("arm", X, np.clip(q_true + rng.normal(0.0, 0.3, 7), tilted._q_min, tilted._q_max),
-                            pos_tol, rot_tol)
-        if q is None:
-            continue
-        solved += 1
-        X_q = tilted.tcp_pose("arm", q)
-        assert np.linalg.norm(X_q[:3, 3] - X[:3, 3]) <= pos_tol
-        assert rotation_angle(X_q[:3, :3].T @ X[:3, :3]) <= rot_tol + 1e-9
-        assert np.all(q >= tilted._q_min) and np.all(q <= tilted._q_max)
+    solved = ik_round_trips(tilted, "arm", np.random.default_rng(9), 30, (tilted._q_min, tilted._q_max),
+                            tilted._q_min, tilted._q_max, 1e-4, np.radians(0.2))
     assert solved >= 27
 
 
