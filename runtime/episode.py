@@ -40,6 +40,7 @@ class EpisodeResult:
     run_dir: Path
     rrd: Path | None
     timing: LoopTiming
+    task: TaskState | None = None  # what the skills shared (plan, its view, grasps, alignment): for `runtime collect`
 
 
 def new_run_dir(out_dir: Path, seed: int) -> Path:
@@ -162,7 +163,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         if backend is not None:
             backend.close()
         services.__exit__(None, None, None)
-    return EpisodeResult(verdict, run_dir, rrd, timing)
+    return EpisodeResult(verdict, run_dir, rrd, timing, ctx.task if ctx is not None else None)
 
 
 def episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir: Path, cfg: RobotConfig,
