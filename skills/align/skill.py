@@ -172,6 +172,9 @@ class AlignSkill(Skill):
             misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in ctx.arms}
             ctx.log("align: pieces off their targets by " + ", ".join(
                 f"{arm} {dp * 1000:.1f} mm {dq:.1f} deg" for arm, (dp, dq) in misses.items()))
+            for arm, (dp, dq) in misses.items():  # the correction's evidence, for `runtime review`
+                ctx.recorder.scalars(f"/task/align/{arm}/target_miss_mm", 1000 * dp)
+                ctx.recorder.scalars(f"/task/align/{arm}/target_miss_deg", dq)
             in_hand = again
             if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
                 break

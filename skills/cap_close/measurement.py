@@ -37,6 +37,7 @@ class HeuristicCapClose(CapCloseSkill):
         axial = float((seen.top - neck.top) @ neck.axis) - SEATED_TOP_ABOVE_RIM_M
         radial = float(np.linalg.norm(seen.top[:2] - neck.top[:2]))
         text = f"cap top {axial * 1000:+.1f} mm from seated, {radial * 1000:.1f} mm off the neck axis (camera)"
+        self.ctx.recorder.scalars("/task/cap_close/seat_error_mm", [1000 * axial, 1000 * radial])  # runtime review
         if abs(axial) <= self.params.seated_tol_m and radial <= 0.005:
             return Result.ok(f"capped: {text}")
         return Result.fail(f"not seated: {text}")
@@ -68,6 +69,7 @@ class OracleCapClose(CapCloseSkill):
         poses = self.ctx.truth.object_poses()
         axial, radial, tilt = seating_error(poses[bottle], poses[cap], float(self._vertices(cap)[:, 2].max()))
         text = f"cap {axial * 1000:+.1f} mm axial, {radial * 1000:.1f} mm radial, {tilt:.1f} deg from seated (truth)"
+        self.ctx.recorder.scalars("/task/cap_close/seat_error_mm", [1000 * axial, 1000 * radial])  # runtime review
         if abs(axial) <= self.params.seated_tol_m and radial <= 0.002 and tilt <= 5.0:
             return Result.ok(f"capped: {text}")
         return Result.fail(f"not seated: {text}")

@@ -178,7 +178,10 @@ class PickSkill(Skill):
         return obs
 
     def _gap_problem(self, arm: str, when: str) -> str | None:
+        """The grasp check: the fingers stopped on something. Each check's gap is recorded
+        (`/task/pick/<arm>/finger_gap_mm`) for `runtime review`."""
         width = self.ctx.state(arm).gripper_width
+        self.ctx.recorder.scalars(f"/task/pick/{arm}/finger_gap_mm", 1000 * width)
         if width < self.params.min_finger_gap_m:
             return f"{arm}: fingers closed to {width * 1000:.1f} mm after {when}: nothing grasped"
         return None
