@@ -15,7 +15,8 @@ Arrays in the .npz (world frame unless said; metres):
     alignment (4, 4)          M: S's frame -> the alignment pose
 Gripper 1 grasps part 1 (the first name). Appending never rewrites earlier files, so several
 collectors may append to different directories and the directories be merged by concatenating
-index lines and copying files."""
+index lines and copying files. A collector that was killed may leave a torn last index line and
+files without a line; `repair()` drops both before it appends again."""
 from __future__ import annotations
 
 import json
@@ -95,6 +96,28 @@ class EpisodeStore:
 
     def _next_number(self) -> int:
         return len(self._index_lines()) + 1 if self.index_path.exists() else 1
+
+    def entries(self) -> list[dict]:
+        """The index lines (checked), in order; empty for a directory not written yet."""
+        return self._index_lines() if self.index_path.exists() else []
+
+    def repair(self) -> list[str]:
+        """Undo what a writer killed mid-append left: a last index line without its newline (torn) and
+        episode files that no index line names (written, never committed). Returns what it removed."""
+        removed: list[str] = []
+        if self.index_path.exists():
+            raw = self.index_path.read_bytes()
+            if raw and not raw.endswith(b"\n"):
+                keep = raw[: raw.rfind(b"\n") + 1]
+                self.index_path.write_bytes(keep)
+                removed.append(f"{self.index_path.name}: torn last line ({len(raw) - len(keep)} bytes)")
+        named = {e["file"] for e in self.entries()}
+        folder = self.root / "episodes"
+        for path in sorted(folder.iterdir()) if folder.is_dir() else []:
+            if f"episodes/{path.name}" not in named:
+                path.unlink()
+                removed.append(f"episodes/{path.name}")
+        return removed
 
     def _index_lines(self) -> list[dict]:
         lines = []

@@ -44,3 +44,18 @@ def test_bad_records_and_files_name_what_is_wrong(tmp_path):
     (tmp_path / "index.jsonl").write_text(json.dumps(line) + "\n")
     with pytest.raises(EpisodeFormatError, match="missing key 'success'"):
         list(store.records())
+
+
+def test_repair_drops_a_torn_line_and_uncommitted_files(tmp_path):
+    store = EpisodeStore(tmp_path)
+    store.append(_record(0))
+    store.append(_record(1))
+    index = tmp_path / "index.jsonl"
+    index.write_bytes(index.read_bytes()[:-20])  # killed while writing the second line
+    (tmp_path / "episodes" / ".000003.123.tmp.npz").write_bytes(b"half")
+    removed = store.repair()
+    assert removed[0].startswith("index.jsonl: torn last line")
+    assert removed[1:] == ["episodes/.000003.123.tmp.npz", "episodes/000002.npz"]
+    assert [e["id"] for e in store.entries()] == ["000001"]
+    assert store.append(_record(2)) == "000002" and len(list(store.records())) == 2
+    assert store.repair() == []
