@@ -1,13 +1,13 @@
 """`runtime eval robot.yaml --episodes N --split novel_instances|novel_categories|train [--out DIR]`:
 N seeded episodes spread over the split's categories (round robin; instance k of a category is its k-th
-instance in the split), run in worker processes (spawn; each builds its own backend), with a progress bar.
+instance in the split), run in worker processes (spawn; each builds its own backend) or, with `--ray
+ADDRESS|auto|local`, as Ray tasks (runtime/episode_pool.py), with a progress bar.
 Prints a per-category table of both success metrics (like the paper's Table 1) and a per-phase failure
 breakdown; writes `results.json` ({"episodes": [...], "summary": ...}) and `results.csv`."""
 from __future__ import annotations
 
 import csv
 import json
-import multiprocessing as mp
 import os
 import time
 from collections import Counter, defaultdict
@@ -49,17 +49,24 @@ def _own_services(seed: int) -> list[str]:
             f"services.affordance.endpoint=tcp/127.0.0.1:{base + 1}"]
 
 
-def _run_one(job: tuple[str, list[str], EpisodeSpec, str]) -> dict:
-    """Worker: one episode of `spec` with the config at `config_path` (+ overrides)."""
-    config_path, overrides, spec, out_dir = job
+def episode_config(config_path: str, overrides: list[str], spec: EpisodeSpec):
+    """The config of the episode `spec`: the file, the overrides, then the spec's seed and object."""
     from runtime.config import load_config
-    from runtime.episode import run_episode
 
     episode = [f"seed={spec.seed}", f"scene.placement_seed={spec.seed}", f"scene.object.category={spec.category}",
                f"scene.object.instance={spec.instance}"]
     cfg = load_config(config_path, [*overrides, *episode])
     if cfg.services.launch == "auto":  # parallel episodes each start their own services: keep them apart
         cfg = load_config(config_path, [*overrides, *episode, *_own_services(spec.seed)])
+    return cfg
+
+
+def _run_one(job: tuple[str, list[str], EpisodeSpec, str]) -> dict:
+    """Worker: one episode of `spec` with the config at `config_path` (+ overrides)."""
+    config_path, overrides, spec, out_dir = job
+    from runtime.episode import run_episode
+
+    cfg = episode_config(config_path, overrides, spec)
     t0 = time.perf_counter()
     try:
         v = run_episode(cfg, Path(out_dir)).verdict
@@ -110,7 +117,8 @@ def format_table(summary: dict) -> str:
     lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
                                          or "none"))
     if "episodes_per_hour" in summary:
-        lines.append(f"throughput: {summary['episodes_per_hour']:.0f} episodes/h with {summary['workers']} worker(s) "
+        workers = summary["workers"] or "the Ray cluster's"
+        lines.append(f"throughput: {summary['episodes_per_hour']:.0f} episodes/h with {workers} worker(s) "
                      f"({summary['eval_wall_s']:.0f} s in all; episode wall time median "
                      f"{summary['wall_time_median_s']:.1f} s)")
     return "\n".join(lines)
@@ -129,21 +137,24 @@ def write_results(out: Path, rows: list[dict], summary: dict) -> None:
 
 
 def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out: Path,
-             workers: int | None = None) -> tuple[list[dict], dict]:
+             workers: int | None = None, ray_address: str | None = None) -> tuple[list[dict], dict]:
     from tqdm import tqdm
 
+    from runtime.episode_pool import default_workers, run_unordered
+
     specs = episode_specs(split, episodes)
-    jobs = [(str(config), list(overrides), s, str(out / "episodes")) for s in specs]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    jobs = [(str(config), list(overrides), s, str(Path(out).resolve() / "episodes")) for s in specs]
     rows: list[dict] = []
     t0 = time.perf_counter()
-    with mp.get_context("spawn").Pool(workers, maxtasksperchild=4) as pool:
-        for row in tqdm(pool.imap_unordered(_run_one, jobs), total=len(jobs), desc=f"eval {split}", unit="ep"):
-            rows.append(row)
+    results = run_unordered(_run_one, jobs, workers, ray_address)
+    for row in tqdm(results, total=len(jobs), desc=f"eval {split}", unit="ep"):
+        rows.append(row)
     wall_s = time.perf_counter() - t0
+    workers = workers or (min(default_workers(), len(jobs)) if ray_address is None else None)  # None: all on Ray
     rows.sort(key=lambda r: r["seed"])
     summary = {"split": split, "config": str(config), "overrides": list(overrides), **summarise(rows),
-               "workers": workers, "eval_wall_s": wall_s, "episodes_per_hour": len(rows) / wall_s * 3600}
+               "workers": workers, "ray": ray_address, "eval_wall_s": wall_s,
+               "episodes_per_hour": len(rows) / wall_s * 3600}
     write_results(out, rows, summary)
     return rows, summary
 
@@ -161,7 +172,7 @@ def cmd_eval(args) -> int:
         return 2
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("runs") / f"eval-{stamp}"
-    _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers)
+    _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers, args.ray)
     print(format_table(summary))
     print(f"results: {out / 'results.json'}, {out / 'results.csv'}")
     return 0
@@ -173,6 +184,14 @@ def add_subcommands(sub) -> None:
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--split", choices=SPLIT_CHOICES, default="novel_instances")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/eval-<stamp>)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: the core count)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="episodes at a time (default: the core count; on Ray the cluster's CPUs)")
+    add_ray_argument(p)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.set_defaults(func=cmd_eval)
+
+
+def add_ray_argument(p) -> None:
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run the episodes as Ray tasks: a cluster's address (HEAD:6379), 'auto' (the cluster "
+                        "started here with `ray start`), or 'local' (a private loopback instance)")
