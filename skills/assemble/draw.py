@@ -20,6 +20,13 @@ def log_signals(ctx: SkillContext, sense: ContactSense) -> None:
         ctx.recorder.scalars(f"/task/assemble/{arm}/tcp_lag_mm", 1000 * sense.lag[arm])
 
 
+def log_baseline(ctx: SkillContext, sense: ContactSense) -> None:
+    """The free-motion baseline the contact thresholds are counted from (for `runtime review`)."""
+    for arm in ctx.arms:
+        ctx.recorder.scalars(f"/task/assemble/{arm}/force_baseline_n", sense.base_force[arm])
+        ctx.recorder.scalars(f"/task/assemble/{arm}/tcp_lag_baseline_mm", 1000 * sense.base_lag[arm])
+
+
 def log_contact(ctx: SkillContext, touching: dict[str, str]) -> None:
     """Where the arms felt the contact: between the TCPs, and at each arm that felt it."""
     points = {arm: ctx.tcp_pose(arm)[:3, 3] for arm in ctx.arms}

@@ -23,7 +23,7 @@ from pydantic import Field, model_validator
 
 from skills.align.targets import gripper_targets, piece_targets
 from skills.assemble.contact import ContactSense
-from skills.assemble.draw import log_contact, log_plan, log_signals
+from skills.assemble.draw import log_baseline, log_contact, log_plan, log_signals
 from skills.assemble.line import motion_duration, travelled
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import interpolated, inverse, unit_or_zero
@@ -88,6 +88,7 @@ class AssembleSkill(Skill):
             log_signals(ctx, sense)
             if not sense.calibrated and elapsed_s >= min(p.baseline_s, 0.5 * duration):
                 sense.calibrate()
+                log_baseline(ctx, sense)
             touching = sense.felt()
             return "contact felt by " + "; ".join(f"{arm} ({why})" for arm, why in touching.items()) if touching else ""
 
