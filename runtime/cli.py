@@ -6,6 +6,8 @@
   runtime objects build|list|show ...                       the fractured-object benchmark
   runtime train disassembly|affordance --data DIR           train the networks
   runtime eval robot.yaml --episodes N --split SPLIT        seeded episodes over a split, success table
+  runtime collect robot.yaml --episodes N --out DIR         seeded episodes over the training split -> records
+  runtime review RUN_DIR [--json] [--frames DIR] [--open]   why a run failed (--compare RUN_A RUN_B)
 
 Exit codes: 0 success, 1 the episode failed or errored, 2 bad configuration or usage, 130 interrupted."""
 from __future__ import annotations
@@ -87,11 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
 def _package_subcommands(sub) -> None:
     """Subcommands that live with the packages that own them."""
     from models.cli import add_subcommands as models_commands
+    from runtime.collect.cli import add_subcommands as collect_commands
     from objects.cli import add_subcommands as objects_commands
     from runtime.evaluate import add_subcommands as eval_commands
+    from runtime.review.cli import add_subcommands as review_commands
     from runtime.services.serve import add_subcommands as serve_commands
 
-    for add in (serve_commands, objects_commands, models_commands, eval_commands):
+    for add in (serve_commands, objects_commands, models_commands, eval_commands, review_commands):
         add(sub)
 
 
