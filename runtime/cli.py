@@ -89,13 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
 def _package_subcommands(sub) -> None:
     """Subcommands that live with the packages that own them."""
     from models.cli import add_subcommands as models_commands
-    from runtime.collect.cli import add_subcommands as collect_commands
     from objects.cli import add_subcommands as objects_commands
+    from runtime.collect.cli import add_subcommands as collect_commands
     from runtime.evaluate import add_subcommands as eval_commands
     from runtime.review.cli import add_subcommands as review_commands
     from runtime.services.serve import add_subcommands as serve_commands
 
-    for add in (serve_commands, objects_commands, models_commands, eval_commands, review_commands):
+    for add in (serve_commands, objects_commands, models_commands, eval_commands, collect_commands, review_commands):
         add(sub)
 
 

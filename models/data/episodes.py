@@ -146,9 +146,10 @@ class EpisodeStore:
         if not self.index_path.exists():
             raise EpisodeFormatError(f"{self.root}: no index.jsonl (not an episode directory)")
         for entry in self._index_lines():
-            yield self._load(entry)
+            yield self.load(entry)
 
-    def _load(self, entry: dict) -> EpisodeRecord:
+    def load(self, entry: dict) -> EpisodeRecord:
+        """The record an index line (`entries()`) names."""
         path = self.root / entry["file"]
         if not path.exists():
             raise EpisodeFormatError(f"{self.index_path}: episode {entry['id']}: missing file {path}")

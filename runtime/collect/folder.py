@@ -1,0 +1,127 @@
+"""A collection folder: the episode records (models/data/episodes.py: `index.jsonl`, `episodes/`),
+`attempts.jsonl` (one line per finished seed, recorded or not, so a rerun skips it) and
+`collection.json` (what was collected: the config as resolved, without the per-episode fields, the
+instance pool and the label; its digest says whether two folders hold episodes of the same collection,
+so that a seed names one episode across them).
+
+Only the collecting process writes here. A record is committed by its index line, then its attempt
+line; a seed counts as done if either names it, so a kill between the two loses nothing and repeats
+nothing. Opening a folder undoes a kill mid-write (EpisodeStore.repair, a torn attempt line)."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from models.data.episodes import EpisodeRecord, EpisodeStore
+from runtime.collect.record import COLLECT_DP_FRACTION, COLLECT_DQ_DEG
+
+COLLECTION_FORMAT = "biassemble.collection"
+COLLECTION_VERSION = 1
+
+
+class CollectionMismatch(ValueError):
+    """A folder that holds another collection (other config or settings) than the one asked for."""
+
+
+def collection_identity(config: dict, overrides: list[str], config_path: str, instances_per_category: int) -> dict:
+    """`config`: the resolved config (model_dump(mode="json")) without the per-episode overrides."""
+    base = {k: v for k, v in config.items() if k not in ("seed", "recording")}
+    base["scene"] = {k: v for k, v in config["scene"].items() if k not in ("object", "placement_seed")}
+    what = {"split": "train", "instances_per_category": instances_per_category,
+            "label": {"dp_fraction": COLLECT_DP_FRACTION, "dq_deg": COLLECT_DQ_DEG}, "config": base}
+    digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+    return {"format": COLLECTION_FORMAT, "version": COLLECTION_VERSION, "digest": digest,
+            "config_path": config_path, "overrides": list(overrides), **what}
+
+
+def _append_line(path: Path, entry: dict) -> None:
+    with open(path, "a") as f:
+        f.write(json.dumps(entry) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _drop_torn_line(path: Path) -> bool:
+    raw = path.read_bytes() if path.exists() else b""
+    if raw and not raw.endswith(b"\n"):
+        path.write_bytes(raw[: raw.rfind(b"\n") + 1])
+        return True
+    return False
+
+
+class CollectionFolder:
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self.store = EpisodeStore(self.root)
+        self.attempts_path = self.root / "attempts.jsonl"
+        self.identity_path = self.root / "collection.json"
+
+    def identity(self) -> dict | None:
+        return json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
+
+    def open(self, identity: dict) -> list[str]:
+        """Make the folder ready to append `identity`'s episodes; returns what a killed writer left and
+        was removed. Raises CollectionMismatch if it holds another collection."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        held = self.identity()
+        if held is None:
+            tmp = self.identity_path.with_suffix(".json.tmp")
+            tmp.write_text(json.dumps(identity, indent=2))
+            tmp.replace(self.identity_path)
+        elif held["digest"] != identity["digest"]:
+            raise CollectionMismatch(
+                f"{self.root} holds collection {held['digest']} ({held['config_path']} {' '.join(held['overrides'])}),"
+                f" not {identity['digest']}: another config, instance pool or label; collect into another --out")
+        removed = self.store.repair()
+        if _drop_torn_line(self.attempts_path):
+            removed.append(f"{self.attempts_path.name}: torn last line")
+        return removed
+
+    def attempts(self) -> list[dict]:
+        if not self.attempts_path.exists():
+            return []
+        return [json.loads(line) for line in self.attempts_path.read_text().splitlines() if line.strip()]
+
+    def done_seeds(self) -> set[int]:
+        return {a["seed"] for a in self.attempts()} | {e["meta"]["seed"] for e in self.store.entries()}
+
+    def counts(self) -> tuple[int, int]:
+        """(records, positive records)."""
+        entries = self.store.entries()
+        return len(entries), sum(bool(e["success"]) for e in entries)
+
+    def commit(self, attempt: dict, record: EpisodeRecord | None) -> None:
+        """`attempt`: seed, category, instance, reason, wall_time (+ anything); `record`: its record, if any."""
+        entry = {**attempt, "recorded": record is not None}
+        if record is not None:
+            entry.update(id=self.store.append(record), success=record.success, failure_phase=record.failure_phase)
+        _append_line(self.attempts_path, entry)
+
+
+def merge(dest: Path, sources: list[Path]) -> dict:
+    """Append to `dest` every episode of `sources` (folders of one collection) whose seed it lacks."""
+    out = CollectionFolder(dest)
+    added = duplicates = 0
+    for src in map(CollectionFolder, sources):
+        identity = src.identity()
+        if identity is None:
+            raise CollectionMismatch(f"{src.root}: no collection.json (not a collection folder)")
+        out.open(identity)
+        done = out.done_seeds()
+        entries = {e["meta"]["seed"]: e for e in src.store.entries()}
+        attempts = {a["seed"]: a for a in src.attempts()}
+        for seed, e in entries.items():  # a record whose attempt line a kill cut off
+            attempts.setdefault(seed, {"seed": seed, "category": e["meta"]["category"],
+                                       "instance": e["meta"]["instance"], "reason": ""})
+        for seed, attempt in sorted(attempts.items()):
+            if seed in done:
+                duplicates += 1
+                continue
+            keep = {k: v for k, v in attempt.items() if k not in ("recorded", "id", "success", "failure_phase")}
+            out.commit(keep, src.store.load(entries[seed]) if seed in entries else None)
+            done.add(seed)
+            added += 1
+    records, positives = out.counts()
+    return {"added": added, "duplicates": duplicates, "records": records, "positives": positives}
