@@ -1,0 +1,57 @@
+"""A Rerun blueprint made for one failure: the scene with what the failing phase drew, the camera, the
+phase's own plots (pick: gripper widths and finger-gap checks; align: the in-hand misses; assemble: the
+force against the motion and the TCP lag; cap_close: the seat check) and the arms' joints, each plot
+showing the failing state's span; the events of the phase, the warnings from every source and the
+verdict; the time panel on `sim_time`, paused, its selection over the failing span. (A blueprint cannot
+place the time cursor; runtime/review/viewer.py moves it to the failure once the viewer is up.)"""
+from __future__ import annotations
+
+import rerun.blueprint as rrb
+
+from runtime.review.analysis import Review
+
+MARGIN_S = 1.0  # the plots show this much before and after the failing span
+WARNINGS = ["WARN", "ERROR", "CRITICAL"]
+
+# skill -> (plot title, entity contents) of the signals that matter in that phase
+PHASE_PLOTS: dict[str, list[tuple[str, list[str]]]] = {
+    "pick": [("gripper widths", ["+ /joints/*/gripper_width"]), ("finger-gap checks (mm)", ["+ /task/pick/**"])],
+    "align": [("in-hand miss (mm)", ["+ /task/align/*/target_miss_mm"]),
+              ("in-hand miss (deg)", ["+ /task/align/*/target_miss_deg"]), ("gripper widths", ["+ /joints/*/gripper_width"])],
+    "assemble": [("force against the motion (N)", ["+ /task/assemble/*/force*"]),
+                 ("TCP lag (mm)", ["+ /task/assemble/*/tcp_lag*"])],
+    "cap_close": [("seat check (mm)", ["+ /task/cap_close/**"]), ("gripper widths", ["+ /joints/*/gripper_width"])],
+}
+# skill -> what it draws in 3D besides the robots and the objects
+PHASE_SCENE: dict[str, list[str]] = {
+    "pick": ["/world/pick/**", "/world/plan/grasp_candidates/**"],
+    "align": ["/world/plan/alignment_target/**", "/world/plan/assembly_direction"],
+    "assemble": ["/world/plan/assembly_motion", "/world/events/**"],
+}
+
+
+def failure_blueprint(r: Review, arms: list[str], cameras: list[str]) -> rrb.Blueprint:
+    failure = r.failure
+    phase = failure.phase if failure is not None else None
+    start, end = (failure.start, failure.time) if failure is not None else (0.0, r.sim_time)
+    shown = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.absolute(seconds=max(0.0, start - MARGIN_S)),
+                                 end=rrb.TimeRangeBoundary.absolute(seconds=end + MARGIN_S))
+    hidden = [f"- /world/cameras/{c}/{image}" for c in cameras for image in ("depth", "labels")]
+    extra = [f"+ {path}" for path in PHASE_SCENE.get(phase or "", [])]
+    scene = rrb.Spatial3DView(origin="/world", name=f"scene ({phase or 'run'})",
+                              contents=["+ /world/robots/**", "+ /world/objects/**", "+ /world/table",
+                                        "+ /world/cameras/**", *extra, *hidden])
+    cams = [rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=f"camera {c}",
+                              contents=["+ $origin/**", "- $origin/depth", "- $origin/labels"]) for c in cameras]
+    plots = [rrb.TimeSeriesView(origin="/", contents=contents, name=title, time_ranges=shown)
+             for title, contents in PHASE_PLOTS.get(phase or "", [])]
+    plots += [rrb.TimeSeriesView(origin=f"/joints/{a}/q", name=f"{a} joints", time_ranges=shown) for a in arms]
+    logs = rrb.Tabs(rrb.TextLogView(origin="/task", name=f"events ({failure.state if failure else 'task'})"),
+                    rrb.TextLogView(origin="/", name="warnings", rows=rrb.TextLogRows(filter_by_log_level=WARNINGS)),
+                    rrb.TextDocumentView(origin="/metrics/verdict", name="verdict"))
+    left = rrb.Vertical(scene, *cams, row_shares=[3] + [2] * len(cams))
+    right = rrb.Vertical(*plots, logs, row_shares=[2] * len(plots) + [3])
+    selection = rrb.components.AbsoluteTimeRange(min=round(start * 1e9), max=round(end * 1e9))
+    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]),
+                         rrb.TimePanel(timeline="sim_time", play_state="paused", time_selection=selection),
+                         collapse_panels=True)
