@@ -28,19 +28,26 @@ from hw.types import ColourImage, Frame
 JOINT_NAMES = [f"q{i}" for i in range(1, 8)]
 LEVEL = {"INFO": rr.TextLogLevel.INFO, "WARN": rr.TextLogLevel.WARN, "ERROR": rr.TextLogLevel.ERROR,
          "DEBUG": rr.TextLogLevel.DEBUG}
+WARNING_LEVELS = ["WARN", "ERROR", "CRITICAL"]  # what the blueprints' "warnings" views show
 
 
 def blueprint(arms: tuple[str, ...], cameras: list[str]) -> rrb.Blueprint:
     """3D scene (without the cameras' depth/label images, which would be drawn as clouds over it), the
-    camera images (colour; depth and labels are one click away), the joint plots and the task log, on
-    the `sim_time` timeline."""
+    camera images (colour; depth and labels are one click away), the joint plots, and in tabs the log of
+    every source (the task's, and the services' whose recordings the viewer merges into this one) beside
+    the verdict with the assembly metrics (`/metrics/verdict`), and in a tab behind it the warnings and
+    errors alone, on the `sim_time` timeline."""
     plots = [rrb.TimeSeriesView(origin=f"/joints/{a}", name=f"{a} joints") for a in arms]
     cams = [rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=f"camera {c}",
                               contents=["+ $origin/**", "- $origin/depth", "- $origin/labels"]) for c in cameras]
     hidden = [f"- /world/cameras/{c}/{image}" for c in cameras for image in ("depth", "labels")]
     scene = rrb.Spatial3DView(origin="/world", name="scene", contents=["+ $origin/**", *hidden])
     left = rrb.Vertical(scene, *cams, row_shares=[3] + [2] * len(cams))
-    right = rrb.Vertical(*plots, rrb.TextLogView(origin="/task", name="task log"))
+    warnings = rrb.TextLogView(origin="/", name="warnings", rows=rrb.TextLogRows(filter_by_log_level=WARNING_LEVELS))
+    verdict = rrb.TextDocumentView(origin="/metrics/verdict", name="verdict")
+    logs = rrb.Horizontal(rrb.TextLogView(origin="/", name="task log"), rrb.Tabs(verdict, warnings),
+                          column_shares=[3, 2])
+    right = rrb.Vertical(*plots, logs, row_shares=[2] * len(plots) + [3])
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), rrb.TimePanel(timeline="sim_time"),
                          collapse_panels=True)
 
