@@ -7,11 +7,11 @@ from __future__ import annotations
 import re
 from dataclasses import asdict, dataclass, field
 
+from runtime.recorder import WARNING_LEVELS
 from runtime.review.evidence import phase_evidence
 from runtime.review.recording import Event, Run
 
 ENTER = re.compile(r"^enter (?P<state>\S+)(?: \(retry (?P<attempt>\d+)\))?$")
-WARNING_LEVELS = ("WARN", "ERROR", "CRITICAL")
 STATE_ENTITIES = ("/task/state", "/task/transitions", "/task/verdict")  # in the timeline already
 
 

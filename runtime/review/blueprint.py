@@ -1,17 +1,17 @@
 """A Rerun blueprint made for one failure: the scene with what the failing phase drew, the camera, the
 phase's own plots (pick: gripper widths and finger-gap checks; align: the in-hand misses; assemble: the
 force against the motion and the TCP lag; cap_close: the seat check) and the arms' joints, each plot
-showing the failing state's span; the events of the phase, the warnings from every source and the
+showing the failing state's span; the log of every source, its warnings alone and the
 verdict; the time panel on `sim_time`, paused, its selection over the failing span. (A blueprint cannot
 place the time cursor; runtime/review/viewer.py moves it to the failure once the viewer is up.)"""
 from __future__ import annotations
 
 import rerun.blueprint as rrb
 
+from runtime.recorder import WARNING_LEVELS
 from runtime.review.analysis import Review
 
 MARGIN_S = 1.0  # the plots show this much before and after the failing span
-WARNINGS = ["WARN", "ERROR", "CRITICAL"]
 
 # skill -> (plot title, entity contents) of the signals that matter in that phase
 PHASE_PLOTS: dict[str, list[tuple[str, list[str]]]] = {
@@ -46,9 +46,11 @@ def failure_blueprint(r: Review, arms: list[str], cameras: list[str]) -> rrb.Blu
     plots = [rrb.TimeSeriesView(origin="/", contents=contents, name=title, time_ranges=shown)
              for title, contents in PHASE_PLOTS.get(phase or "", [])]
     plots += [rrb.TimeSeriesView(origin=f"/joints/{a}/q", name=f"{a} joints", time_ranges=shown) for a in arms]
-    logs = rrb.Tabs(rrb.TextLogView(origin="/task", name=f"events ({failure.state if failure else 'task'})"),
-                    rrb.TextLogView(origin="/", name="warnings", rows=rrb.TextLogRows(filter_by_log_level=WARNINGS)),
-                    rrb.TextDocumentView(origin="/metrics/verdict", name="verdict"))
+    logs = rrb.Horizontal(rrb.TextLogView(origin="/", name="task log"),
+                          rrb.Tabs(rrb.TextLogView(origin="/", name="warnings",
+                                                   rows=rrb.TextLogRows(filter_by_log_level=WARNING_LEVELS)),
+                                   rrb.TextDocumentView(origin="/metrics/verdict", name="verdict")),
+                          column_shares=[3, 2])
     left = rrb.Vertical(scene, *cams, row_shares=[3] + [2] * len(cams))
     right = rrb.Vertical(*plots, logs, row_shares=[2] * len(plots) + [3])
     selection = rrb.components.AbsoluteTimeRange(min=round(start * 1e9), max=round(end * 1e9))
