@@ -16,6 +16,21 @@ import numpy as np
 from hw.types import ArmHealth, ArmState, Frame, GripperCommand, JointCommand
 
 
+class ArmFault(RuntimeError):
+    """A real arm stopped: a reflex or a refused set point (`faults`, by name). Raised once, by the next
+    `read()` of that arm; from then on its reads give the last state and its commands are dropped, so the
+    controller can still halt the other arm. Nothing recovers by itself."""
+
+    def __init__(self, arm: str, faults: tuple[str, ...], message: str) -> None:
+        super().__init__(message)
+        self.arm = arm
+        self.faults = faults
+
+
+class ArmLost(ArmFault):
+    """The process that drives an arm is gone (its liveliness token vanished, or it went silent)."""
+
+
 @dataclass(frozen=True)
 class Contact:
     body_a: str

@@ -110,8 +110,8 @@ def beside(reference: str, folder: Path) -> str:
     return f"{candidate.resolve()}:{class_name}" if candidate.is_file() else reference
 
 
-BACKENDS = Registry("backend", Backend, {"sim": "hw.sim.backend:SimBackend"},
-                    reserved={"franka": "is reserved for real Pandas (libfranka/franky); this build ships only 'sim'"})
+BACKENDS = Registry("backend", Backend, {"sim": "hw.sim.backend:SimBackend",
+                                         "franka": "hw.franka.backend:FrankaBackend"})
 
 POLICIES = Registry("policy", Policy, {
     "heuristic": "skills.policies.heuristic:HeuristicPolicy",
@@ -162,4 +162,8 @@ def make_policy(name: str, params: Mapping[str, Any]) -> Policy:
 def make_backend(cfg: RobotConfig, pieces: list | None = None) -> Backend:
     """The backend `backend.kind` names, given the parts of the config it is built from."""
     cls = BACKENDS.resolve(cfg.backend.kind)
+    if cfg.backend.kind == "franka":
+        from hw.franka.spec import BridgeSpec
+
+        return cls(BridgeSpec.of(cfg))
     return cls(cfg.backend.sim, cfg.arms, cfg.controller, cfg.scene, seed=cfg.seed, pieces=pieces)

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, field_validator
 
 from hw.config import ArmConfig, ArmControlConfig, LimitsConfig, Strict, unique_names
+from hw.franka.config import FrankaConfig
 from hw.sim.config import SceneConfig, SimConfig
 from runtime.services.config import ServicesConfig
 
@@ -29,22 +30,10 @@ class ControllerConfig(ArmControlConfig):
     clock: Literal["auto", "lockstep", "realtime"] = "auto"
 
 
-class FrankaConfig(Strict):
-    """Connection settings for real Pandas (the `franka` backend; not implemented yet)."""
-
-    hosts: dict[str, str]  # arm name -> robot IP
-
-
 class BackendConfig(Strict):
     kind: Literal["sim", "franka"] = "sim"
     sim: SimConfig = SimConfig()
-    franka: FrankaConfig | None = None
-
-    @model_validator(mode="after")
-    def _franka_needs_hosts(self) -> "BackendConfig":
-        if self.kind == "franka" and self.franka is None:
-            raise ValueError("backend.kind is 'franka' but no backend.franka section gives the robots' hosts")
-        return self
+    franka: FrankaConfig = FrankaConfig()  # real Pandas behind one bridge per arm (hw/franka)
 
 
 Outcome = Literal["succeeded", "failed", "timed_out"]

@@ -34,6 +34,7 @@ def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, st
                 problems.append((loc + ("params",), typed))
                 continue
             states[name] = st.model_copy(update={"params": typed})
+    problems += _franka(cfg)
     if problems:
         return cfg, problems
     task = cfg.task.model_copy(update={"states": states})
@@ -102,6 +103,21 @@ def _clock(cfg: RobotConfig) -> list[tuple[Loc, str]]:
         return [(("controller", "clock"), f"'lockstep' pauses the robot's clock while a skill computes, which "
                  f"backend '{cfg.backend.kind}' cannot do: use realtime (or auto)")]
     return []
+
+
+def _franka(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """`backend.franka` names only the config's arms and gives each bridge its own endpoint."""
+    if cfg.backend.kind != "franka":
+        return []
+    franka, arms, problems = cfg.backend.franka, cfg.arm_names, []
+    for section in ("hosts", "drivers", "endpoints"):
+        for arm in getattr(franka, section):
+            if arm not in arms:
+                problems.append((("backend", "franka", section, arm), f"'{arm}' is not one of the arms {list(arms)}"))
+    endpoints = [franka.endpoint(arm, i) for i, arm in enumerate(arms)]
+    if len(set(endpoints)) != len(endpoints):
+        problems.append((("backend", "franka", "endpoints"), f"the arms' bridges share an endpoint ({endpoints})"))
+    return problems
 
 
 def _task_graph(cfg: RobotConfig) -> list[tuple[Loc, str]]:

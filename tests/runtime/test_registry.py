@@ -63,8 +63,6 @@ def test_one_error_shape_for_every_kind_of_name():
         resolve_skill("move", "magic")
     with pytest.raises(ResolveError, match=r"^policy 'learned_v9' is not registered; known: heuristic, learned "):
         make_policy("learned_v9", {})
-    with pytest.raises(ResolveError, match=r"^backend 'franka' is reserved for real Pandas"):
-        BACKENDS.resolve("franka")
     with pytest.raises(ResolveError, match=r"^policy 'nowhere.at_all:Policy': cannot import 'nowhere.at_all' "
                                            r"\(ModuleNotFoundError"):
         make_policy("nowhere.at_all:Policy", {})

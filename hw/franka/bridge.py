@@ -1,0 +1,170 @@
+"""One arm's bridge: the Zenoh side of a driver, ticked by the bridge's control loop.
+
+Every tick (`step`, on the control thread): read the driver, take the set points that came since the
+last tick through the watchdog, send the driver its target, publish the arm's state. Zenoh's callbacks
+only queue what arrives; recovery and info queries are answered on the control thread too, so the
+driver and the watchdog are only ever touched by that thread."""
+from __future__ import annotations
+
+import queue
+import threading
+from collections import deque
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future
+from typing import Any
+
+import zenoh
+
+from hw.franka.driver import ArmDriver, DriverFault, DriverInfo, Reading
+from hw.franka.keys import BridgeKeys
+from hw.franka.messages import ArmReport, GripperRequest, Setpoint, encode_reply
+from hw.franka.watchdog import Watchdog
+from transport.codec import CodecError
+from transport.rpc import encode_error
+
+_INBOX = 64  # set points kept between two ticks (the runtime sends one per tick)
+# A stopped user stop (the e-stop button) must be released by a person; recovery never overrides it.
+_UNRECOVERABLE_MODES = ("UserStopped",)
+
+
+class ArmBridge:
+    def __init__(self, arm: str, driver: ArmDriver, info: DriverInfo, watchdog: Watchdog,
+                 session: zenoh.Session, keys: BridgeKeys, reply_timeout_s: float = 5.0) -> None:
+        self.arm = arm
+        self.driver = driver
+        self.info = info
+        self.watchdog = watchdog
+        self._reply_timeout_s = reply_timeout_s
+        self._inbox: deque[bytes] = deque(maxlen=_INBOX)
+        self._gripper: deque[bytes] = deque(maxlen=1)
+        self._gripper_seq = -1
+        self._requests: queue.SimpleQueue[tuple[Callable[[], dict], Future]] = queue.SimpleQueue()
+        self._runtime_tokens: set[str] = set()
+        self.ticks = 0
+        self.malformed = 0
+        self.reading: Reading = driver.read()
+        self._publisher = session.declare_publisher(keys.state(arm))
+        self._subscribers = [
+            session.declare_subscriber(keys.setpoint(arm), lambda s: self._inbox.append(s.payload.to_bytes())),
+            session.declare_subscriber(keys.gripper(arm), lambda s: self._gripper.append(s.payload.to_bytes())),
+            session.liveliness().declare_subscriber(keys.runtime_alive, self._on_runtime, history=True),
+        ]
+        self._queryables = [
+            session.declare_queryable(keys.recover(arm), self._query(self._recover), complete=True),
+            session.declare_queryable(keys.info(arm), self._query(self._info), complete=True),
+        ]
+        self._token = session.liveliness().declare_token(keys.alive(arm))
+
+    # -- Zenoh callbacks (Zenoh's threads) ----------------------------------------------------------
+    def _on_runtime(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._runtime_tokens.add(str(sample.key_expr))
+        else:
+            self._runtime_tokens.discard(str(sample.key_expr))
+
+    def _query(self, handler: Callable[[], dict]) -> Callable[[zenoh.Query], None]:
+        def on_query(query: zenoh.Query) -> None:
+            done: Future = Future()
+            self._requests.put((handler, done))
+            with query:
+                try:
+                    query.reply(query.key_expr, encode_reply(done.result(timeout=self._reply_timeout_s)))
+                except Exception as error:  # noqa: BLE001 - the asker gets the problem, the bridge goes on
+                    query.reply_err(encode_error("", f"{type(error).__name__}: {error}"))
+        return on_query
+
+    # -- the control thread ---------------------------------------------------------------------------
+    def step(self) -> None:
+        """One tick: read, filter the set points, command, publish."""
+        wd = self.watchdog
+        try:
+            self.reading = self.driver.read()
+            if self.reading.errors and not set(self.reading.errors) <= set(wd.faults):
+                wd.fault(self.reading.errors, f"the robot reports {', '.join(self.reading.errors)}", self.reading.q)
+        except DriverFault as fault:
+            wd.fault(fault.names, fault.detail, self.reading.q)
+        now, q = self.reading.time, self.reading.q
+        wd.runtime_alive = bool(self._runtime_tokens)
+        while self._inbox:
+            try:
+                wd.offer(Setpoint.decode(self._inbox.popleft()), now, q)
+            except CodecError:
+                self.malformed += 1
+        self._take_gripper()
+        target = wd.target(now, q)
+        try:
+            self.driver.command(target.q, target.dq)
+        except DriverFault as fault:
+            wd.fault(fault.names, fault.detail, q)
+        self._publish()
+        self._serve_requests()
+        self.ticks += 1
+
+    def _take_gripper(self) -> None:
+        try:
+            request = GripperRequest.decode(self._gripper.pop())
+        except IndexError:
+            return
+        except CodecError:
+            self.malformed += 1
+            return
+        if request.seq > self._gripper_seq and not self.watchdog.faults:
+            self._gripper_seq = request.seq
+            self.driver.gripper(request.width, request.speed, request.max_force)
+
+    def _publish(self) -> None:
+        r, wd = self.reading, self.watchdog
+        self._publisher.put(ArmReport(
+            arm=self.arm, tick=self.ticks, time=r.time, q=r.q, dq=r.dq, tau_ext=r.tau_ext,
+            gripper_width=r.gripper_width, gripper_speed=r.gripper_speed, applied_seq=wd.applied_seq,
+            command_age_s=wd.command_age(r.time), stale=wd.holding(r.time), faults=wd.faults,
+            fault_detail=wd.fault_detail, mode=r.mode).encode())
+
+    def _serve_requests(self) -> None:
+        while True:
+            try:
+                handler, done = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                done.set_result(handler())
+            except Exception as error:  # noqa: BLE001 - the query's caller gets it
+                done.set_exception(error)
+
+    def _recover(self) -> dict[str, Any]:
+        """Explicit recovery: refused in a mode a person must clear; else the driver recovers and the arm
+        holds where it is until the runtime streams again."""
+        mode = self.reading.mode
+        if mode in _UNRECOVERABLE_MODES:
+            return {"ok": False, "mode": mode, "faults": list(self.watchdog.faults),
+                    "detail": f"the robot is in {mode}: release the user stop first"}
+        cleared = list(self.watchdog.faults)
+        self.driver.recover()
+        self.reading = self.driver.read()
+        self.watchdog.recover(self.reading.q)
+        return {"ok": True, "mode": self.reading.mode, "faults": [], "cleared": cleared, "detail": ""}
+
+    def _info(self) -> dict[str, Any]:
+        rate = self.driver.control_success_rate()
+        return {"arm": self.arm, "driver": self.info.driver, "library_version": self.info.library_version,
+                "robot_version": self.info.robot_version, "host": self.info.host, "mode": self.reading.mode,
+                "control_success_rate": rate, "faults": list(self.watchdog.faults), "time": self.reading.time,
+                "q": [float(v) for v in self.reading.q], "dropped": dict(self.watchdog.dropped),
+                "malformed": self.malformed}
+
+    def close(self) -> None:
+        """Leave the bus (the token first, so the runtime sees the arm go), then stop the arm."""
+        self._token.undeclare()
+        for entity in (*self._queryables, *self._subscribers):
+            entity.undeclare()
+        self._publisher.undeclare()
+        self.driver.stop()
+
+
+def run(bridges: Sequence[ArmBridge], pace: Callable[[], None], stop: threading.Event) -> None:
+    """The bridges' control loop: step every arm, then wait for the next period, until `stop`."""
+    while not stop.is_set():
+        for bridge in bridges:
+            bridge.step()
+        pace()
+
