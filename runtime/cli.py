@@ -1,8 +1,10 @@
 """`runtime`: the one entry point.
 
   runtime run robot.yaml [--out DIR] [--set a.b=value ...]   one episode; writes recording.rrd + verdict.json
-  runtime check robot.yaml [--set ...]                      validate the config, start nothing
+  runtime check robot.yaml [--set ...] [--hardware]         validate the config (--hardware: and the robots), move nothing
   runtime serve perception|affordance robot.yaml            run a service (see runtime/services)
+  runtime serve robot robot.yaml [--arm NAME]               an arm's robot bridge, or (no --arm) the sim twin
+  runtime robot recover robot.yaml --arm NAME               clear an arm's faults (hw/franka)
   runtime objects build|list|show ...                       the fractured-object benchmark
   runtime train disassembly|affordance --data DIR           train the networks
   runtime eval robot.yaml --episodes N --split SPLIT        seeded episodes over a split, success table
@@ -40,7 +42,21 @@ def cmd_check(args) -> int:
     cfg = _load(args)
     states = " -> ".join(cfg.task.states)
     print(f"{args.config}: OK (backend {cfg.backend.kind}, arms {', '.join(cfg.arm_names)}, states {states})")
-    return EXIT_OK
+    if not args.hardware:
+        return EXIT_OK
+    if cfg.backend.kind != "franka":
+        print("error: --hardware checks real robots: set backend.kind: franka", file=sys.stderr)
+        return EXIT_CONFIG
+    from hw.franka.preflight import preflight
+    from hw.franka.spec import BridgeSpec
+
+    return EXIT_OK if preflight(BridgeSpec.of(cfg), print) else EXIT_CONFIG
+
+
+def _load_bridge_spec(args):
+    from hw.franka.spec import BridgeSpec
+
+    return BridgeSpec.of(_load(args))
 
 
 def cmd_run(args) -> int:
@@ -81,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("check", help="validate a config without running")
     _config_args(p)
+    p.add_argument("--hardware", action="store_true",
+                   help="also connect to every robot bridge and camera and report what is wrong (moves nothing)")
     p.set_defaults(func=cmd_check)
     _package_subcommands(sub)
     return parser
@@ -88,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _package_subcommands(sub) -> None:
     """Subcommands that live with the packages that own them."""
+    from hw.franka.cli import add_subcommands as robot_commands
     from models.cli import add_subcommands as models_commands
     from objects.cli import add_subcommands as objects_commands
     from runtime.collect.cli import add_subcommands as collect_commands
@@ -97,6 +116,7 @@ def _package_subcommands(sub) -> None:
 
     for add in (serve_commands, objects_commands, models_commands, eval_commands, collect_commands, review_commands):
         add(sub)
+    robot_commands(sub, _load_bridge_spec, _config_args)
 
 
 def main(argv: list[str] | None = None) -> int:

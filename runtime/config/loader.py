@@ -71,6 +71,13 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> None:
         value = node[loc[-1]]
         resolve = lambda v: str(base / v) if isinstance(v, str) and not Path(v).is_absolute() else v  # noqa: E731
         node[loc[-1]] = [resolve(v) for v in value] if isinstance(value, list) else resolve(value)
+    backend = data.get("backend")
+    franka = backend.get("franka") if isinstance(backend, dict) else None
+    cameras = franka.get("cameras") if isinstance(franka, dict) else None
+    for camera in cameras.values() if isinstance(cameras, dict) else ():  # each RealSense's calibration file
+        if isinstance(camera, dict) and isinstance(camera.get("calibration"), str):
+            if not Path(camera["calibration"]).is_absolute():
+                camera["calibration"] = str(base / camera["calibration"])
 
 
 def anchor_modules(data: dict[str, Any], folder: Path) -> None:

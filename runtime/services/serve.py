@@ -12,6 +12,8 @@ from runtime.services.config import SERVICE_NAMES
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
+    if args.kind == "robot":
+        return _serve_robot(args)
     from runtime.services.process import ServeError, serve
 
     try:
@@ -21,12 +23,27 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         return 2
 
 
+def _serve_robot(args: argparse.Namespace) -> int:
+    """A robot bridge (hw/franka): arm `--arm`'s on its robot PC, or every arm's sim twin."""
+    from hw.franka.serve import run_process
+    from hw.franka.spec import BridgeSpec
+    from runtime.config import ConfigError, load_config
+
+    try:
+        cfg = load_config(args.config)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return run_process(BridgeSpec.of(cfg), args.arm)
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("serve", help="run the perception or the affordance (inference) service")
-    p.add_argument("kind", choices=SERVICE_NAMES)
+    p = sub.add_parser("serve", help="run the perception or the affordance (inference) service, or a robot bridge")
+    p.add_argument("kind", choices=(*SERVICE_NAMES, "robot"))
     p.add_argument("config", type=Path, help="the robot.yaml whose `services:` section configures it")
     p.add_argument("--recording-id", default=None, help="join this run's recording (same Rerun recording id)")
     p.add_argument("--rrd", type=Path, default=None, help="write what the service produced to this .rrd")
+    p.add_argument("--arm", default=None, help="robot: bridge this arm to its robot (without it: the sim twin)")
     p.set_defaults(func=_cmd_serve)
 
 
