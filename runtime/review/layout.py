@@ -13,10 +13,10 @@ def render(r: Review) -> str:
              f"outcome: {r.status.upper()}" + (f" in {r.failure.state}" if r.failure else "") + f": {r.reason}"]
     if r.assembly is not None:
         a, yes = r.assembly, {True: "yes", False: "no", None: "-"}
-        lines.append(f"assembly: delta_p {a['delta_p_m'] * 100:.1f} cm, delta_q {a['delta_q_deg']:.1f} deg, "
-                     f"bad contacts: {', '.join(a['bad_contacts']) or 'none'}; paper's metric: "
-                     f"{yes[a['success_paper']]}, strict: {yes[a['success_strict']]}"
-                     + (f" (criterion: {r.criterion})" if r.criterion else ""))
+        lines.append(clip(f"assembly: delta_p {a['delta_p_m'] * 100:.1f} cm, delta_q {a['delta_q_deg']:.1f} deg, "
+                          f"bad contacts: {', '.join(a['bad_contacts']) or 'none'}"))
+        lines.append(f"  assembled by the paper's metric: {yes[a['success_paper']]}, strictly: {yes[a['success_strict']]}"
+                     + (f" (the run's criterion: {r.criterion})" if r.criterion else ""))
     lines += ["", "timeline:", f"  {'state':<12}{'try':>4}{'start':>9}{'end':>9}{'took':>8}  {'outcome':<12}{'next':<10}reason"]
     for s in r.timeline:
         lines.append(clip(f"  {s.state:<12}{s.attempt + 1:>4}{s.start:>8.2f}s{s.end:>8.2f}s{s.duration:>7.2f}s  "
