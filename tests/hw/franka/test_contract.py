@@ -1,0 +1,176 @@
+"""One contract for `hw.Backend`, run over the sim backend and over `FrankaBackend` + the sim twin
+bridge (the real Zenoh path, a real bridge process). The twin-only part at the end checks what only a
+bridge does: sequence and time-to-live filtering, the guards, faults and their explicit recovery."""
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from hw.backend import ArmFault, Backend
+from hw.config import LimitsConfig
+from hw.franka.backend import FrankaBackend
+from hw.franka.cli import ask, recover
+from hw.franka.keys import BridgeKeys
+from hw.franka.messages import Setpoint
+from hw.sim.backend import SimBackend
+from hw.types import GripperCommand, JointCommand
+from runtime.trajectory import JointTrajectory
+from tests.hw.franka.conftest import franka_config
+
+CFG = franka_config()
+TIMEOUT = CFG.controller.command_timeout_s
+DT = 1.0 / CFG.controller.rate_hz
+
+
+@pytest.fixture(scope="module", params=["sim", "twin"])
+def backend(request) -> Iterator[Backend]:
+    if request.param == "sim":
+        robot: Backend = SimBackend(CFG.backend.sim, CFG.arms, CFG.controller, CFG.scene)
+    else:
+        robot = FrankaBackend(request.getfixturevalue("twin").spec)
+    robot.start()
+    yield robot
+    robot.close()
+    robot.close()  # close() twice is fine
+
+
+def hold(robot: Backend, seconds: float, q: dict[str, np.ndarray] | None = None) -> None:
+    q = q or {a: robot.read(a).q.copy() for a in robot.arms}
+    t_end = robot.time() + seconds
+    while robot.time() < t_end:
+        for arm in robot.arms:
+            robot.command(arm, JointCommand(q[arm], np.zeros(7)))
+        robot.wait_tick()
+
+
+def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
+    """Track a ruckig trajectory of `arm` to `goal` (the others hold); the largest gap between the set
+    point and the measured position, and where the others were."""
+    others = {a: robot.read(a).q.copy() for a in robot.arms}
+    traj = JointTrajectory(DT, LimitsConfig(), others[arm])
+    traj.move_to(goal, speed=0.5)
+    worst, last = 0.0, traj.q.copy()
+    while not traj.finished:
+        traj.step()
+        robot.command(arm, JointCommand(traj.q, traj.dq))
+        for other in robot.arms:
+            if other != arm:
+                robot.command(other, JointCommand(others[other], np.zeros(7)))
+        robot.wait_tick()
+        worst = max(worst, float(np.abs(robot.read(arm).q - last).max()))
+        last = traj.q.copy()
+    others[arm] = goal
+    hold(robot, 0.3, others)
+    return worst, others
+
+
+def test_the_state_after_start_is_q0(backend):
+    for arm_cfg in CFG.arms:
+        state = backend.read(arm_cfg.name)
+        assert np.abs(state.q - arm_cfg.q0).max() < 2e-3
+        assert abs(state.gripper_width - arm_cfg.gripper_width0) < 2e-3
+        assert state.q.shape == state.dq.shape == (7,)
+
+
+def test_invalid_commands_raise(backend):
+    q = backend.read("left").q
+    with pytest.raises(ValueError, match="finite q and dq of shape"):
+        backend.command("left", JointCommand(q[:6], np.zeros(6)))
+    with pytest.raises(ValueError, match="finite q and dq of shape"):
+        backend.command("left", JointCommand(np.full(7, np.nan), np.zeros(7)))
+    with pytest.raises(KeyError, match="unknown arm 'middle'"):
+        backend.command("middle", JointCommand(q, np.zeros(7)))
+    with pytest.raises(ValueError, match="width"):
+        backend.gripper("left", GripperCommand(0.2, 20.0))
+    with pytest.raises(ValueError, match="max_force"):
+        backend.gripper("left", GripperCommand(0.04, 0.0))
+
+
+def test_a_ruckig_trajectory_is_tracked_and_the_other_arm_does_not_move(backend):
+    q_right = backend.read("right").q.copy()
+    goal = backend.read("left").q + np.r_[0.3, -0.2, 0.0, 0.2, 0.0, 0.0, 0.3]
+    worst, _ = follow(backend, "left", goal)
+    assert worst < 0.05, f"set point and measured position were {worst:.3f} rad apart"
+    assert np.abs(backend.read("left").q - goal).max() < 5e-3
+    assert np.abs(backend.read("right").q - q_right).max() < 2e-3, "cross-talk: the right arm moved"
+    assert not backend.health("left").stale
+
+
+def test_a_stale_stream_holds_within_the_timeout_plus_a_tick_and_resumes(backend):
+    hold(backend, 0.1)
+    q = {a: backend.read(a).q.copy() for a in backend.arms}
+    t_last = backend.time()
+    while not backend.health("left").stale:
+        backend.wait_tick()
+        assert backend.time() - t_last <= TIMEOUT + 3 * DT, "the arm did not hold within the timeout"
+    assert backend.time() - t_last >= TIMEOUT - DT
+    for _ in range(int(0.2 / DT)):
+        backend.wait_tick()
+    assert np.abs(backend.read("left").q - q["left"]).max() < 5e-3
+    hold(backend, 0.05, q)
+    health = backend.health("left")
+    assert not health.stale and health.command_age_s < 4 * DT
+
+
+def test_the_gripper_closes_and_opens(backend):
+    backend.gripper("left", GripperCommand(0.0, 40.0))
+    hold(backend, 1.0)
+    assert backend.read("left").gripper_width < 5e-3
+    assert backend.read("right").gripper_width > 0.075
+    backend.gripper("left", GripperCommand(0.08, 40.0))
+    hold(backend, 1.0)
+    assert backend.read("left").gripper_width > 0.075
+
+
+# -- what only a bridge does (FrankaBackend + the twin) --------------------------------------------------
+def publish(robot: FrankaBackend, arm: str, sp: Setpoint) -> None:
+    robot._session.put(BridgeKeys(robot.spec.franka.prefix).setpoint(arm), sp.encode())
+
+
+def test_late_and_out_of_order_set_points_are_dropped(twin):
+    robot = FrankaBackend(twin.spec)
+    robot.start()
+    try:
+        hold(robot, 0.1)
+        before = ask(twin.spec, "left", "info")["dropped"]
+        q = robot.read("left").q
+        stamp = robot._reports["left"].time
+        publish(robot, "left", Setpoint(robot._session_id, 0, q + 0.05, np.zeros(7), stamp, TIMEOUT))  # old seq
+        publish(robot, "left", Setpoint(robot._session_id, 10**6, q + 0.05, np.zeros(7), stamp - 1.0, TIMEOUT))
+        hold(robot, 0.05, {"left": q, "right": robot.read("right").q})
+        after = ask(twin.spec, "left", "info")["dropped"]
+        assert after.get("out_of_order", 0) > before.get("out_of_order", 0)
+        assert after.get("late", 0) > before.get("late", 0)
+        assert np.abs(robot.read("left").q - q).max() < 2e-3, "a dropped set point moved the arm"
+    finally:
+        robot.close()
+
+
+@pytest.mark.parametrize("fault, change", [
+    ("jump", lambda q, dq: (q + np.r_[0.2, 0, 0, 0, 0, 0, 0], dq)),
+    ("position_limit", lambda q, dq: (np.r_[q[:3], 0.5, q[4:]], dq)),
+    ("velocity_limit", lambda q, dq: (q, dq + np.r_[0, 0, 0, 0, 0, 0, 3.0])),
+])
+def test_a_guard_faults_the_arm_which_holds_until_recovered(twin, fault, change):
+    robot = FrankaBackend(twin.spec)
+    robot.start()
+    try:
+        hold(robot, 0.05)
+        q = robot.read("left").q.copy()
+        robot.command("left", JointCommand(*change(q, np.zeros(7))))
+        with pytest.raises(ArmFault, match=f"arm 'left' faulted: {fault}.*runtime robot recover") as raised:
+            for _ in range(20):
+                robot.wait_tick()
+                robot.read("left")
+        assert raised.value.faults == (fault,)
+        hold(robot, 0.2)  # the faulted arm's commands are dropped; the other arm goes on
+        assert np.abs(robot.read("left").q - q).max() < 2e-3
+        assert robot._reports["left"].faults == (fault,), "a fault cleared itself"
+    finally:
+        robot.close()
+    assert recover(twin.spec, "left") == 0
+    again = FrankaBackend(twin.spec)
+    again.start()  # starts: no fault left
+    again.close()
