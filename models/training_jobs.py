@@ -66,10 +66,21 @@ def shape_trainer(pairs: PairSet, out_dir: Path, config: TrainConfig, model_conf
                     "scene": scene.as_dict()}, config, Path(out_dir))
 
 
+def auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
+    """Area under the ROC curve (the chance a positive outranks a negative, ties half); None with one class."""
+    pos, neg = scores[labels > 0.5], scores[labels <= 0.5]
+    if len(pos) == 0 or len(neg) == 0:
+        return None
+    wins = (pos[:, None] > neg[None, :]).sum() + 0.5 * (pos[:, None] == neg[None, :]).sum()
+    return float(wins / (len(pos) * len(neg)))
+
+
 @torch.no_grad()
 def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], settings: AffordanceDataSettings,
                         seed: int = 12345) -> dict[str, float]:
-    """Critic 2 accuracy on the outcome and the actors' geodesic error (deg) on successful episodes."""
+    """On held-out episodes: critic 2's binary cross-entropy on the outcome (the validation loss: the
+    other heads' targets come from the model itself), its accuracy and AUC, and critic 1's AUC on the
+    outcome (each AUC only when both outcomes occur)."""
     model.eval()
     if not records:
         return {}
@@ -78,8 +89,16 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
     ctx = model.encode(batch.scene, batch.scene_flags, batch.target, batch.target_flags, batch.direction)
     g1 = model.g1_feature(ctx, batch.p1, batch.r1)
     c2 = model.cond2(ctx, batch.p2, g1)
-    acc = ((model.critic(2, c2, batch.r2) > 0.5).float() == batch.success).float().mean()
-    return {"critic2_accuracy": float(acc), "episodes": float(len(records))}
+    critic2 = model.critic(2, c2, batch.r2)
+    critic1 = model.critic(1, model.cond1(ctx, batch.p1), batch.r1)
+    labels = batch.success.cpu().numpy()
+    out = {"critic2_bce": float(torch.nn.functional.binary_cross_entropy(critic2, batch.success)),
+           "critic2_accuracy": float(((critic2 > 0.5).float() == batch.success).float().mean()),
+           "episodes": float(len(records)), "positives": float(labels.sum())}
+    for name, scores in (("critic2_auc", critic2), ("critic1_auc", critic1)):
+        if (value := auc(scores.cpu().numpy(), labels)) is not None:
+            out[name] = value
+    return out
 
 
 def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
@@ -89,7 +108,7 @@ def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
     if not records:
         raise ValueError(f"{store.root}: no episodes to train on")
     order = np.random.default_rng(config.seed).permutation(len(records))
-    n_val = int(round(val_fraction * len(records))) if len(records) > 4 else 0
+    n_val = min(max(1, int(round(val_fraction * len(records)))), len(records) - 1) if len(records) > 1 else 0
     val = [records[i] for i in order[:n_val]]
     train = [records[i] for i in order[n_val:]]
     torch.manual_seed(config.seed)
@@ -100,6 +119,8 @@ def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
 
     return Trainer("affordance", model, model_config, make_batch, lambda m: evaluate_affordance(m, val, data),
                    {"hash": store.digest(), "episodes": len(records), "train": len(train), "val": len(val),
-                    "source": str(store.root), "settings": {"scene_points": data.scene_points,
-                                                            "target_points": data.target_points}},
+                    "val_seeds": sorted(r.meta["seed"] for r in val if "seed" in r.meta),
+                    "positives": sum(bool(r.success) for r in records), "source": str(store.root),
+                    "collections": sorted({str(r.meta["collection"]) for r in records if "collection" in r.meta}),
+                    "settings": {"scene_points": data.scene_points, "target_points": data.target_points}},
                    config, Path(out_dir))

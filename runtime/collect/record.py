@@ -23,7 +23,7 @@ from skills.task_state import TaskState
 
 COLLECT_DP_FRACTION = 0.25
 COLLECT_DQ_DEG = 20.0
-STALE_GRASP_M = 0.05  # a closing pose this far from every candidate of the plan came from an older plan
+STALE_GRASP_M = 0.15  # a close this far off every approach tried came from an older plan
 
 
 class NotRecordable(Exception):
@@ -44,19 +44,28 @@ def failure_phase(verdict: Verdict, task: TaskState, arms: tuple[str, str]) -> s
 
 
 def executed_grasp(task: TaskState, arm: str) -> GraspPose:
-    """The grasp `arm` last closed its fingers at: the one it holds, else the plan's candidate nearest to
-    the TCP pose measured when its fingers closed."""
+    """The grasp `arm` last closed its fingers at: the one it holds, else, of the plan's candidates it
+    tried, the one whose approach line is nearest the TCP pose measured at the close (an approach
+    blocked early closes short of the grasp pose; contact can turn the hand tens of degrees)."""
     if arm in task.grasped:
         return task.grasped[arm]
-    if arm not in task.tcp_at_grasp:
-        raise NotRecordable(f"{arm} never closed its fingers on a grasp")
-    options = [task.plan.grasps[arm], *task.plan.candidates.get(arm, [])]
-    tcp = task.tcp_at_grasp[arm][:3, 3]
-    distance, nearest = min(((float(np.linalg.norm(g.X_WG[:3, 3] - tcp)), g) for g in options),
-                            key=lambda x: x[0])
-    if distance > STALE_GRASP_M:
-        raise NotRecordable(f"{arm}'s last grasp ({distance * 100:.0f} cm from every candidate) is not of the final plan")
+    candidates = task.plan.candidates.get(arm) or [task.plan.grasps[arm]]
+    tried = [candidates[i] for i in task.tried_grasps.get(arm, []) if i < len(candidates)]
+    if arm not in task.tcp_at_grasp or not tried:
+        raise NotRecordable(f"{arm} never closed its fingers on a grasp of the final plan")
+    miss, nearest = min(((_off_approach(g, task.tcp_at_grasp[arm]), g) for g in tried), key=lambda x: x[0])
+    if miss > STALE_GRASP_M:
+        raise NotRecordable(f"{arm} closed {miss * 100:.0f} cm off every approach it tried in the final plan")
     return nearest
+
+
+def _off_approach(grasp: GraspPose, closed: np.ndarray) -> float:
+    """How far the TCP pose `closed` is from `grasp`'s approach line (m; a turned approach axis counts
+    as its sine x 10 cm)."""
+    offset = closed[:3, 3] - grasp.X_WG[:3, 3]
+    across = np.linalg.norm(offset - (offset @ grasp.approach) * grasp.approach)
+    turned = np.linalg.norm(np.cross(closed[:3, 2], grasp.approach))
+    return float(across + 0.1 * turned)
 
 
 def episode_record(task: TaskState | None, verdict: Verdict, arms: tuple[str, str], meta: dict) -> EpisodeRecord:
