@@ -3,7 +3,8 @@ N seeded episodes spread over the split's categories (round robin; instance k of
 instance in the split), run in worker processes (spawn; each builds its own backend) or, with `--ray
 ADDRESS|auto|local`, as Ray tasks (runtime/episode_pool.py), with a progress bar.
 Prints a per-category table of both success metrics (like the paper's Table 1) and a per-phase failure
-breakdown; writes `results.json` ({"episodes": [...], "summary": ...}) and `results.csv`."""
+breakdown; writes `results.json` ({"episodes": [...], "summary": ...}), `results.csv` and `report.html`
+(runtime/review/report.py)."""
 from __future__ import annotations
 
 import csv
@@ -14,6 +15,8 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+
+from runtime.review.report import write_report
 
 SPLIT_CHOICES = ("novel_instances", "novel_categories", "train")
 CSV_FIELDS = ["seed", "category", "instance", "status", "failed_state", "failed_phase", "reason", "delta_p_m",
@@ -156,6 +159,7 @@ def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out:
                "workers": workers, "ray": ray_address, "eval_wall_s": wall_s,
                "episodes_per_hour": len(rows) / wall_s * 3600}
     write_results(out, rows, summary)
+    write_report(out, rows, summary)
     return rows, summary
 
 
@@ -174,7 +178,7 @@ def cmd_eval(args) -> int:
     out = args.out or Path("runs") / f"eval-{stamp}"
     _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers, args.ray)
     print(format_table(summary))
-    print(f"results: {out / 'results.json'}, {out / 'results.csv'}")
+    print(f"results: {out / 'results.json'}, {out / 'results.csv'}, {out / 'report.html'}")
     return 0
 
 
