@@ -85,7 +85,7 @@ def review(run: Run) -> Review:
                                           "success_strict")}
     criterion = (run.config or {}).get("task", {}).get("success")
     warnings = [e for e in run.events if e.level in WARNING_LEVELS and e.entity not in STATE_ENTITIES]
-    return Review(rrd=str(run.rrd), run_dir=v.get("run_dir") or str(run.rrd.parent), seed=v.get("seed"),
+    return Review(rrd=str(run.rrd), run_dir=str(run.rrd.parent), seed=v.get("seed"),
                   status=v["status"], reason=v.get("reason", ""), criterion=criterion,
                   sim_time=float(v.get("sim_time") or 0.0), wall_time=v.get("wall_time"), assembly=assembly,
                   timeline=timeline, failure=failure, moments=moments(run, timeline, failure), warnings=warnings)

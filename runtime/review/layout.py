@@ -11,6 +11,8 @@ def render(r: Review) -> str:
     lines = [f"run {r.run_dir}  (seed {r.seed}, sim {r.sim_time:.2f} s"
              + (f", wall {r.wall_time:.1f} s)" if r.wall_time is not None else ")"),
              f"outcome: {r.status.upper()}" + (f" in {r.failure.state}" if r.failure else "") + f": {r.reason}"]
+    if r.status == "running":
+        lines.append("  (a provisional verdict: the run was killed, or is still running, in this state)")
     if r.assembly is not None:
         a, yes = r.assembly, {True: "yes", False: "no", None: "-"}
         lines.append(clip(f"assembly: delta_p {a['delta_p_m'] * 100:.1f} cm, delta_q {a['delta_q_deg']:.1f} deg, "
