@@ -229,12 +229,13 @@ class FrankaBackend(Backend):
         return 0.0 if report is None else report.time - self._t0
 
     def wait_tick(self) -> None:
-        """Wait (at most two periods) for the first arm's next state: the loop reads a fresh one."""
+        """Wait for the first arm's next state, so the loop ticks with the robot (a twin slower than real
+        time slows the runtime with it); a bridge silent for `SILENT_S` is found lost by the next read."""
         if not self._started:
             raise RuntimeError("FrankaBackend.wait_tick(): call start() first")
         first = self.arms[0]
         with self._changed:
-            self._changed.wait_for(lambda: self._reports[first].tick > self._tick_seen, timeout=2 * self._period)
+            self._changed.wait_for(lambda: self._reports[first].tick > self._tick_seen, timeout=SILENT_S)
             self._tick_seen = self._reports[first].tick
 
     # -- commands --------------------------------------------------------------------------------------

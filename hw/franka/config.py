@@ -37,7 +37,8 @@ class FrankaConfig(Strict):
     connect_timeout_s: Annotated[float, Field(gt=0.0)] = 5.0  # external: wait this long for every bridge
     startup_timeout_s: Annotated[float, Field(gt=0.0)] = 90.0  # twin: building the plant takes a while
     request_timeout_s: Annotated[float, Field(gt=0.0)] = 5.0  # recover, info and camera-frame queries
-    # The watchdog refuses a set point this far (rad, any joint) from the measured position.
+    # The watchdog refuses a set point this far (rad, any joint) from the one before it (from the measured
+    # position when the stream resumes after a hold).
     max_jump_rad: Annotated[float, Field(gt=0.0, le=0.5)] = 0.1
     cameras: dict[Name, RealSenseConfig] = {}
 

@@ -5,7 +5,8 @@ liveliness gone) makes the arm hold where it was measured at that moment, `stale
 point comes. On top of that, what only a bridge sees:
 - a set point out of order (its `seq` not above the last one) or past its time-to-live is dropped;
 - a set point outside the position range, above the velocity limit, or farther than `max_jump_rad` from
-  the measured position is refused with a fault by name (`position_limit`, `velocity_limit`, `jump`);
+  the set point before it (from the measured position when the arm holds: the stream resumes there) is
+  refused with a fault by name (`position_limit`, `velocity_limit`, `jump`);
 - a fault (those, or a reflex the driver reports) latches: the arm holds and every set point is dropped
   until `recover()`, which only an explicit request calls.
 A new runtime (another `session`) takes over the stream only while the arm is holding.
@@ -67,7 +68,8 @@ class Watchdog:
         age = now - sp.stamp
         if not -sp.ttl_s <= age <= min(sp.ttl_s, self.guards.command_timeout_s):
             return self._drop("late")
-        problem = self._guard(sp, q_measured)
+        streaming = not self.holding(now)
+        problem = self._guard(sp, self._applied.q if streaming and self._applied is not None else q_measured)
         if problem is not None:
             self.fault((problem[0],), problem[1], q_measured)
             return problem[0]
@@ -75,7 +77,7 @@ class Watchdog:
         self._hold_q = None
         return None
 
-    def _guard(self, sp: Setpoint, q_measured: np.ndarray) -> tuple[str, str] | None:
+    def _guard(self, sp: Setpoint, q_from: np.ndarray) -> tuple[str, str] | None:
         g = self.guards
         outside = np.flatnonzero((sp.q < g.q_min) | (sp.q > g.q_max))
         if outside.size:
@@ -86,11 +88,10 @@ class Watchdog:
         if fast.size:
             i = int(fast[0])
             return "velocity_limit", f"set point {sp.seq}: joint {i + 1} at {sp.dq[i]:.3f} rad/s > {g.dq_max[i]:.3f}"
-        jump = np.abs(sp.q - q_measured)
+        jump = np.abs(sp.q - q_from)
         if jump.max() > g.max_jump_rad:
             i = int(jump.argmax())
-            return "jump", (f"set point {sp.seq}: joint {i + 1} is {jump[i]:.4f} rad from its measured position "
-                            f"(at most {g.max_jump_rad:g})")
+            return "jump", (f"set point {sp.seq}: joint {i + 1} jumps {jump[i]:.4f} rad (at most {g.max_jump_rad:g})")
         return None
 
     def _drop(self, why: str) -> str:

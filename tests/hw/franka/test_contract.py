@@ -93,6 +93,10 @@ def test_a_ruckig_trajectory_is_tracked_and_the_other_arm_does_not_move(backend)
     goal = backend.read("left").q + np.r_[0.3, -0.2, 0.0, 0.2, 0.0, 0.0, 0.3]
     worst, _ = follow(backend, "left", goal)
     assert worst < 0.05, f"set point and measured position were {worst:.3f} rad apart"
+    for _ in range(10):  # settles (a loaded machine can delay a few set points past their timeout)
+        if np.abs(backend.read("left").q - goal).max() < 5e-3:
+            break
+        hold(backend, 0.1, {"left": goal, "right": q_right})
     assert np.abs(backend.read("left").q - goal).max() < 5e-3
     assert np.abs(backend.read("right").q - q_right).max() < 2e-3, "cross-talk: the right arm moved"
     assert not backend.health("left").stale

@@ -1,0 +1,108 @@
+"""The robot bridge's latency on loopback: prints one JSON object.
+
+round_trip_ms_*: a set point from `FrankaBackend` -> the sim twin bridge (applied at the bridge's next
+tick, so up to one 2 ms period of waiting is part of it) -> the state that reports it applied, back at
+the runtime; measured over a ruckig motion streamed at the control rate. command_age_ms_p99: at the
+bridge, robot time between the stamp of the applied set point and the tick that used it, over every
+tick of a whole episode (`configs/move.yaml` with backend.kind=franka, launch twin) run by the runtime.
+
+    PYTHONPATH=. python benchmarks/bridge.py [--ticks 1500]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import socket
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from hw.franka.backend import FrankaBackend
+from hw.franka.keys import BridgeKeys
+from hw.franka.messages import ArmReport
+from hw.franka.spec import BridgeSpec
+from hw.types import JointCommand
+from runtime.config import load_config
+from runtime.episode import run_episode
+from transport.zenoh_config import client_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _overrides(launch: str) -> list[str]:
+    return ["backend.kind=franka", f"backend.franka.launch={launch}", "recording.enabled=false",
+            f"backend.franka.prefix=bench{os.getpid()}",
+            f"backend.franka.endpoints={{left: tcp/127.0.0.1:{_port()}, right: tcp/127.0.0.1:{_port()}}}"]
+
+
+def round_trips(ticks: int) -> list[float]:
+    cfg = load_config(ROOT / "configs" / "move.yaml", _overrides("twin"))
+    robot = FrankaBackend(BridgeSpec.of(cfg))
+    robot.start()
+    rtts = []
+    try:
+        q0 = {a: robot.read(a).q.copy() for a in robot.arms}
+        w = 2 * np.pi * 0.5
+        for i in range(ticks):
+            t = i / cfg.controller.rate_hz
+            sent = time.perf_counter()
+            robot.command("left", JointCommand(q0["left"] + np.r_[0.1 * np.sin(w * t), np.zeros(6)],
+                                               np.r_[0.1 * w * np.cos(w * t), np.zeros(6)]))
+            robot.command("right", JointCommand(q0["right"], np.zeros(7)))
+            seq = robot._seq["left"]
+            with robot._changed:
+                if robot._changed.wait_for(lambda: robot._reports["left"].applied_seq >= seq, timeout=0.1):
+                    rtts.append((time.perf_counter() - sent) * 1e3)
+            robot.wait_tick()
+    finally:
+        robot.close()
+    return rtts
+
+
+def episode_command_ages() -> tuple[list[float], str]:
+    cfg = load_config(ROOT / "configs" / "move.yaml", _overrides("twin"))
+    spec = BridgeSpec.of(cfg)
+    ages: list[float] = []
+    with zenoh.open(client_config([spec.endpoint(a) for a in spec.arm_names])) as session:
+        subs = [session.declare_subscriber(BridgeKeys(spec.franka.prefix).state(arm), lambda s: ages.append(
+            ArmReport.decode(s.payload.to_bytes()).command_age_s)) for arm in spec.arm_names]
+        with tempfile.TemporaryDirectory() as out:
+            verdict = run_episode(cfg, Path(out)).verdict
+        for sub in subs:
+            sub.undeclare()
+    streamed = [a * 1e3 for a in ages if a is not None and a < 0.05]  # the ticks that tracked a set point
+    return streamed, f"{verdict.status}: {verdict.reason}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--ticks", type=int, default=1500)
+    args = parser.parse_args()
+    rtts = round_trips(args.ticks)
+    ages, status = episode_command_ages()
+    print(json.dumps({
+        "round_trip_ms_median": round(statistics.median(rtts), 3),
+        "round_trip_ms_p99": round(float(np.percentile(rtts, 99)), 3),
+        "command_age_ms_p99": round(float(np.percentile(ages, 99)), 3),
+        "command_age_ms_median": round(statistics.median(ages), 3),
+        "round_trips": len(rtts), "episode_ticks": len(ages), "episode_status": status,
+        "conditions": {"machine": platform.machine(), "cpus": os.cpu_count(), "load_avg_1m": os.getloadavg()[0],
+                       "python": sys.version.split()[0], "transport": "zenoh peer, tcp/127.0.0.1"},
+    }))
+
+
+if __name__ == "__main__":
+    main()
