@@ -5,8 +5,9 @@ liveliness gone) makes the arm hold where it was measured at that moment, `stale
 point comes. On top of that, what only a bridge sees:
 - a set point out of order (its `seq` not above the last one) or past its time-to-live is dropped;
 - a set point outside the position range, above the velocity limit, or farther than `max_jump_rad` from
-  the set point before it (from the measured position when the arm holds: the stream resumes there) is
-  refused with a fault by name (`position_limit`, `velocity_limit`, `jump`);
+  the set point before it (also across a hold: the runtime's trajectory resumes where it stopped, and the
+  pull towards it is the tracking error the arm had; from the measured position for a new runtime or
+  after a recovery) is refused with a fault by name (`position_limit`, `velocity_limit`, `jump`);
 - a fault (those, or a reflex the driver reports) latches: the arm holds and every set point is dropped
   until `recover()`, which only an explicit request calls.
 A new runtime (another `session`) takes over the stream only while the arm is holding.
@@ -50,6 +51,7 @@ class Watchdog:
         self._session = ""
         self._last_seq = -1
         self._applied: Setpoint | None = None
+        self._last_q: np.ndarray | None = None  # the last set point taken: where the stream goes on from
         self._hold_q: np.ndarray | None = None
 
     # -- the stream ---------------------------------------------------------------------------------
@@ -61,19 +63,18 @@ class Watchdog:
         if sp.session != self._session:
             if not self.holding(now):
                 return self._drop("busy")  # another runtime streams to this arm
-            self._session, self._last_seq = sp.session, -1
+            self._session, self._last_seq, self._last_q = sp.session, -1, None
         if sp.seq <= self._last_seq:
             return self._drop("out_of_order")
         self._last_seq = sp.seq
         age = now - sp.stamp
         if not -sp.ttl_s <= age <= min(sp.ttl_s, self.guards.command_timeout_s):
             return self._drop("late")
-        streaming = not self.holding(now)
-        problem = self._guard(sp, self._applied.q if streaming and self._applied is not None else q_measured)
+        problem = self._guard(sp, q_measured if self._last_q is None else self._last_q)
         if problem is not None:
             self.fault((problem[0],), problem[1], q_measured)
             return problem[0]
-        self._applied = sp
+        self._applied, self._last_q = sp, sp.q
         self._hold_q = None
         return None
 
@@ -125,11 +126,11 @@ class Watchdog:
         """Latch `names` (a guard's, or the reflexes the driver reported): hold where the arm is."""
         self.faults = tuple(dict.fromkeys(self.faults + names))
         self.fault_detail = "; ".join(filter(None, [self.fault_detail, detail]))
-        self._applied = None
+        self._applied = self._last_q = None
         self._hold_q = np.array(q_measured, dtype=float)
 
     def recover(self, q_measured: np.ndarray) -> None:
         """Clear the faults (the caller has recovered the robot): hold here until a fresh set point."""
         self.faults, self.fault_detail = (), ""
-        self._applied = None
+        self._applied = self._last_q = None
         self._hold_q = np.array(q_measured, dtype=float)

@@ -115,3 +115,11 @@ def test_another_runtime_takes_over_only_while_the_arm_holds(wd, arm):
     arm.tick(2 * TIMEOUT)
     assert wd.offer(sp(0, arm.time, session="b"), arm.time, arm.q) is None  # its seq counts from 0 again
     assert wd.applied_seq == 0
+
+
+def test_a_stream_resuming_after_a_hold_is_checked_against_where_it_stopped(wd, arm):
+    wd.offer(sp(0, arm.time, Q0 + 0.08), arm.time, arm.q)  # the arm lags its set point by 0.08 rad
+    arm.tick(2 * TIMEOUT)
+    assert wd.target(arm.time, arm.q).holding
+    assert wd.offer(sp(1, arm.time, Q0 + 0.085), arm.time, arm.q) is None  # 0.085 from measured, continuous
+    assert wd.offer(sp(2, arm.time, Q0 + 0.2), arm.time, arm.q) == "jump"
