@@ -113,7 +113,7 @@ def spans(run: Run) -> list[Span]:
 def find_failure(run: Run, timeline: list[Span]) -> Failure | None:
     v = run.verdict
     state = v.get("failed_state") or v.get("current_state")
-    if v["status"] in ("succeeded",) or state is None:
+    if v["status"] == "succeeded" or state is None:
         return None
     attempts = [s for s in timeline if s.state == state]
     if attempts:  # the state's last stay (a state entered again later counts from its last entry)
