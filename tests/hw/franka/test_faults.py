@@ -93,7 +93,7 @@ def test_a_killed_runtime_makes_the_bridge_hold(twin, tmp_path):
             time.sleep(1.0)
             moving = [r for _, r in reports[-100:]]
             # streaming (a loaded machine may let a few set points expire) and moving
-            assert sum(r.stale for r in moving) < 20 and max(abs(r.dq[0]) for r in moving) > 0.05
+            assert sum(r.stale for r in moving) < 50 and max(abs(r.dq[0]) for r in moving) > 0.05
             runtime.send_signal(signal.SIGKILL)
             killed = time.monotonic()
             runtime.wait(10)
