@@ -33,6 +33,9 @@ class FrankaConfig(Strict):
     prefix: str = "biassemble/robot"
     hosts: dict[Name, str] = {}  # arm -> the robot's FCI address (what a real bridge connects to)
     drivers: dict[Name, Driver] = {}  # arm -> driver; franky (FR3, libfranka 0.21) unless said
+    # libfranka's realtime check: `enforce` refuses to start without a real-time kernel (a robot PC);
+    # `ignore` only for an FCI emulator on an ordinary machine (tests, CI).
+    realtime: Literal["enforce", "ignore"] = "enforce"
     endpoints: dict[Name, str] = {}  # arm -> its bridge's listen endpoint
     connect_timeout_s: Annotated[float, Field(gt=0.0)] = 5.0  # external: wait this long for every bridge
     startup_timeout_s: Annotated[float, Field(gt=0.0)] = 90.0  # twin: building the plant takes a while

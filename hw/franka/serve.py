@@ -41,7 +41,7 @@ def serve_arm(spec: BridgeSpec, arm: str, stop: threading.Event, ready: Callable
     host = spec.franka.hosts.get(arm)
     if not host:
         raise BridgeError(f"arm '{arm}' has no robot address: set backend.franka.hosts.{arm}")
-    driver = make_driver(spec.franka.driver(arm), host, spec.control)
+    driver = make_driver(spec.franka.driver(arm), host, spec.control, realtime=spec.franka.realtime == "enforce")
     info = driver.start()
     try:
         with _session([spec.endpoint(arm)]) as session:

@@ -15,8 +15,8 @@ from hw.franka.drivers.gripper import GripperWorker
 
 
 class FrankyDriver(ArmDriver):
-    def __init__(self, host: str, control: ArmControlConfig) -> None:
-        self._host = host
+    def __init__(self, host: str, control: ArmControlConfig, realtime: bool = True) -> None:
+        self._host, self._realtime = host, realtime
         self._kp, self._kd = np.asarray(control.kp), np.asarray(control.kd)
         self._robot = self._tracker = None
         self._gripper: GripperWorker | None = None
@@ -25,7 +25,8 @@ class FrankyDriver(ArmDriver):
     def start(self) -> DriverInfo:
         import franky
 
-        self._robot = franky.Robot(self._host)
+        self._robot = franky.Robot(self._host, realtime_config=franky.RealtimeConfig.Enforce if self._realtime
+                                   else franky.RealtimeConfig.Ignore)
         gripper = franky.Gripper(self._host)
         self._gripper = GripperWorker(
             move=lambda width, speed: gripper.move(width, speed),

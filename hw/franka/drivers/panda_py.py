@@ -14,8 +14,8 @@ from hw.franka.drivers.gripper import GripperWorker
 
 
 class PandaPyDriver(ArmDriver):
-    def __init__(self, host: str, control: ArmControlConfig) -> None:
-        self._host = host
+    def __init__(self, host: str, control: ArmControlConfig, realtime: bool = True) -> None:
+        self._host, self._realtime = host, realtime
         self._kp, self._kd = np.asarray(control.kp), np.asarray(control.kd)
         self._panda = self._controller = None
         self._gripper: GripperWorker | None = None
@@ -24,7 +24,8 @@ class PandaPyDriver(ArmDriver):
         import panda_py
         from panda_py import libfranka
 
-        self._panda = panda_py.Panda(self._host)
+        self._panda = panda_py.Panda(self._host, realtime_config=libfranka.RealtimeConfig.kEnforce if self._realtime
+                                     else libfranka.RealtimeConfig.kIgnore)
         gripper = libfranka.Gripper(self._host)
         self._gripper = GripperWorker(
             move=lambda width, speed: gripper.move(width, speed),
