@@ -5,9 +5,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3.11}"
 
-# System libraries: Drake's headless VTK renderer (EGL/GL), the Rerun viewer's software Vulkan, libusb for pyrealsense2.
+# System libraries: Drake's headless VTK renderer (EGL/GL), the Rerun viewer's software Vulkan (its headless
+# screenshots), libusb for pyrealsense2, headless Chromium (the test that renders eval's report.html).
 need=()
-for pkg in libegl1 libgl1 libgomp1 libx11-6 libxt6 libusb-1.0-0; do
+for pkg in libegl1 libgl1 libgomp1 libx11-6 libxt6 libusb-1.0-0 libvulkan1 mesa-vulkan-drivers chromium-headless-shell; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then
