@@ -47,25 +47,25 @@ def collect(config: Path, overrides: list[str], episodes: int, out: Path, worker
     config = Path(config).resolve()
     base = load_config(config, overrides)
     identity = collection_identity(base.model_dump(mode="json"), overrides, str(config), instances_per_category)
-    folder = CollectionFolder(out)
-    for what in folder.open(identity):
-        print(f"collect: removed {what} (left by a collector that was stopped)")
-    done = folder.done_seeds()
-    seeds = range(seed_start, seed_start + episodes)
-    todo = [s for s in collection_specs(seeds, instances_per_category) if s.seed not in done]
-    version = code_version()
-    jobs = [CollectJob(str(config), tuple(overrides), s, identity["digest"], version) for s in todo]
-    finished = recorded = positives = 0
-    t0 = time.perf_counter()
-    with tqdm(total=episodes, initial=episodes - len(todo), desc="collect", unit="ep", disable=not progress) as bar:
-        for outcome in run_unordered(collect_one, jobs, workers, ray_address):
-            folder.commit(outcome.attempt(), outcome.record)
-            finished += 1
-            recorded += outcome.record is not None
-            positives += bool(outcome.record is not None and outcome.record.success)
-            rate = finished / (time.perf_counter() - t0) * 3600
-            bar.set_postfix_str(f"{recorded} recorded, {positives} positive, {rate:.0f} ep/h")
-            bar.update()
-    total, total_positives = folder.counts()
+    with CollectionFolder(out) as folder:
+        for what in folder.open(identity):
+            print(f"collect: removed {what} (left by a collector that was stopped)")
+        done = folder.done_seeds()
+        seeds = range(seed_start, seed_start + episodes)
+        todo = [s for s in collection_specs(seeds, instances_per_category) if s.seed not in done]
+        version = code_version()
+        jobs = [CollectJob(str(config), tuple(overrides), s, identity["digest"], version) for s in todo]
+        finished = recorded = positives = 0
+        t0 = time.perf_counter()
+        with tqdm(total=episodes, initial=episodes - len(todo), desc="collect", unit="ep", disable=not progress) as bar:
+            for outcome in run_unordered(collect_one, jobs, workers, ray_address):
+                folder.commit(outcome.attempt(), outcome.record)
+                finished += 1
+                recorded += outcome.record is not None
+                positives += bool(outcome.record is not None and outcome.record.success)
+                rate = finished / (time.perf_counter() - t0) * 3600
+                bar.set_postfix_str(f"{recorded} recorded, {positives} positive, {rate:.0f} ep/h")
+                bar.update()
+        total, total_positives = folder.counts()
     return CollectStats(finished, recorded, positives, finished - recorded, time.perf_counter() - t0,
                         total, total_positives)

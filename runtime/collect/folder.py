@@ -4,11 +4,12 @@
 instance pool and the label; its digest says whether two folders hold episodes of the same collection,
 so that a seed names one episode across them).
 
-Only the collecting process writes here. A record is committed by its index line, then its attempt
-line; a seed counts as done if either names it, so a kill between the two loses nothing and repeats
+One collector writes here at a time (an flock on `.lock`, which a killed process lets go of). A record
+is committed by its index line, then its attempt line; a seed counts as done if either names it, so a kill between the two loses nothing and repeats
 nothing. Opening a folder undoes a kill mid-write (EpisodeStore.repair, a torn attempt line)."""
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -52,11 +53,33 @@ def _drop_torn_line(path: Path) -> bool:
 
 
 class CollectionFolder:
+    """Use as a context manager around `open()` and the commits: it holds the writer's lock."""
+
     def __init__(self, root: Path):
         self.root = Path(root)
         self.store = EpisodeStore(self.root)
         self.attempts_path = self.root / "attempts.jsonl"
         self.identity_path = self.root / "collection.json"
+        self._lock = None
+
+    def __enter__(self) -> "CollectionFolder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def _take_lock(self) -> None:
+        if self._lock is not None:
+            return
+        lock = open(self.root / ".lock", "w")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            raise CollectionMismatch(f"{self.root}: another collector is writing to it") from None
+        self._lock = lock
 
     def identity(self) -> dict | None:
         return json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
@@ -65,6 +88,7 @@ class CollectionFolder:
         """Make the folder ready to append `identity`'s episodes; returns what a killed writer left and
         was removed. Raises CollectionMismatch if it holds another collection."""
         self.root.mkdir(parents=True, exist_ok=True)
+        self._take_lock()
         held = self.identity()
         if held is None:
             tmp = self.identity_path.with_suffix(".json.tmp")
@@ -102,7 +126,11 @@ class CollectionFolder:
 
 def merge(dest: Path, sources: list[Path]) -> dict:
     """Append to `dest` every episode of `sources` (folders of one collection) whose seed it lacks."""
-    out = CollectionFolder(dest)
+    with CollectionFolder(dest) as out:
+        return _merge_into(out, sources)
+
+
+def _merge_into(out: CollectionFolder, sources: list[Path]) -> dict:
     added = duplicates = 0
     for src in map(CollectionFolder, sources):
         identity = src.identity()

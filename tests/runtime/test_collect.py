@@ -82,9 +82,13 @@ def test_a_killed_collection_resumes_with_every_seed_once_and_valid_records(coll
     assert folder.identity()["instances_per_category"] == 10
 
 
-def test_a_folder_of_another_collection_is_refused(collected):
+def test_a_folder_of_another_collection_or_in_use_is_refused(collected):
     with pytest.raises(CollectionMismatch, match="another config"):
         collect(CONFIG, [*SHORT, "controller.gripper.speed_mps=0.05"], 1, collected, progress=False)
+    with CollectionFolder(collected) as writer:
+        writer.open(writer.identity())
+        with pytest.raises(CollectionMismatch, match="another collector"):
+            CollectionFolder(collected).open(writer.identity())
 
 
 def test_ray_tasks_give_the_same_records_as_local_processes(collected, tmp_path):
