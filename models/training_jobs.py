@@ -80,12 +80,16 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
                         seed: int = 12345) -> dict[str, float]:
     """On held-out episodes: critic 2's binary cross-entropy on the outcome (the validation loss: the
     other heads' targets come from the model itself), its accuracy and AUC, and critic 1's AUC on the
-    outcome (each AUC only when both outcomes occur)."""
+    outcome (each AUC only when both outcomes occur); how far the affordance maps and critic 1 are from
+    the targets the critics give them (`loss_affordance1/2`, `loss_critic1`: mean absolute errors) and
+    the actors' loss on the successful episodes (`loss_actor1/2`)."""
     model.eval()
     if not records:
         return {}
     batch = to_device(make_affordance_batch(records, settings, np.random.default_rng(seed)),
                       next(model.parameters()).device)
+    torch.manual_seed(seed)  # the targets sample the actors
+    losses = {f"loss_{k}": float(v) for k, v in model.loss(batch).items() if k not in ("critic2", "total")}
     ctx = model.encode(batch.scene, batch.scene_flags, batch.target, batch.target_flags, batch.direction)
     g1 = model.g1_feature(ctx, batch.p1, batch.r1)
     c2 = model.cond2(ctx, batch.p2, g1)
@@ -94,7 +98,7 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
     labels = batch.success.cpu().numpy()
     out = {"critic2_bce": float(torch.nn.functional.binary_cross_entropy(critic2, batch.success)),
            "critic2_accuracy": float(((critic2 > 0.5).float() == batch.success).float().mean()),
-           "episodes": float(len(records)), "positives": float(labels.sum())}
+           "episodes": float(len(records)), "positives": float(labels.sum()), **losses}
     for name, scores in (("critic2_auc", critic2), ("critic1_auc", critic1)):
         if (value := auc(scores.cpu().numpy(), labels)) is not None:
             out[name] = value
