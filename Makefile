@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test bench clean
+.PHONY: setup run test bench clean checkpoint
 
 setup: $(STAMP)
 
@@ -19,6 +19,18 @@ run: setup
 
 test: setup
 	$(BIN)/python -m pytest -q tests
+
+# The learned policy from scratch: objects -> disassembly pairs -> collected episodes -> both networks.
+# make checkpoint COLLECT=14000 COLLECT_ARGS='--ray auto' DEVICE=cuda: the paper's scale on a cluster (README).
+COLLECT   ?= 200
+STEPS     ?= 2000
+DEVICE    ?= cpu
+CKPT      ?= runs/checkpoint
+checkpoint: setup
+	$(BIN)/runtime build-pairs --out $(CKPT)/data/pairs.npz --instances 4
+	$(BIN)/runtime collect robot.yaml --episodes $(COLLECT) --out $(CKPT)/data/episodes $(COLLECT_ARGS)
+	$(BIN)/runtime train disassembly --data $(CKPT)/data/pairs.npz --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
+	$(BIN)/runtime train affordance --data $(CKPT)/data/episodes --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
 
 bench: setup
 	for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b; done
