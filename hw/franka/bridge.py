@@ -1,9 +1,12 @@
 """One arm's bridge: the Zenoh side of a driver, ticked by the bridge's control loop.
 
 Every tick (`step`, on the control thread): read the driver, take the set points that came since the
-last tick through the watchdog, send the driver its target, publish the arm's state. Zenoh's callbacks
-only queue what arrives; recovery and info queries are answered on the control thread too, so the
-driver and the watchdog are only ever touched by that thread."""
+last tick through the watchdog, send the driver its target, publish the arm's state. Between ticks a
+set point is applied as soon as it arrives (`apply_arrivals`: through the watchdog to the driver, then
+the state is published again, the same tick's reading with the new `applied_seq`), so a set point waits
+for no tick: the runtime sees it applied one Zenoh round trip after sending it. Zenoh's callbacks only
+queue what arrives and wake the control thread; recovery and info queries are answered on the control
+thread too, so the driver and the watchdog are only ever touched by that thread."""
 from __future__ import annotations
 
 import queue
@@ -11,7 +14,7 @@ import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future
-from typing import Any
+from typing import Any, Protocol
 
 import zenoh
 
@@ -29,8 +32,11 @@ _UNRECOVERABLE_MODES = ("UserStopped",)
 
 class ArmBridge:
     def __init__(self, arm: str, driver: ArmDriver, info: DriverInfo, watchdog: Watchdog,
-                 session: zenoh.Session, keys: BridgeKeys, reply_timeout_s: float = 5.0) -> None:
+                 session: zenoh.Session, keys: BridgeKeys, reply_timeout_s: float = 5.0,
+                 wake: threading.Event | None = None) -> None:
+        """`wake` is set whenever a set point arrives (one event for every bridge of a loop)."""
         self.arm = arm
+        self.wake = wake or threading.Event()
         self.driver = driver
         self.info = info
         self.watchdog = watchdog
@@ -45,7 +51,7 @@ class ArmBridge:
         self.reading: Reading = driver.read()
         self._publisher = session.declare_publisher(keys.state(arm))
         self._subscribers = [
-            session.declare_subscriber(keys.setpoint(arm), lambda s: self._inbox.append(s.payload.to_bytes())),
+            session.declare_subscriber(keys.setpoint(arm), self._on_setpoint),
             session.declare_subscriber(keys.gripper(arm), lambda s: self._gripper.append(s.payload.to_bytes())),
             session.liveliness().declare_subscriber(keys.runtime_alive, self._on_runtime, history=True),
         ]
@@ -56,6 +62,10 @@ class ArmBridge:
         self._token = session.liveliness().declare_token(keys.alive(arm))
 
     # -- Zenoh callbacks (Zenoh's threads) ----------------------------------------------------------
+    def _on_setpoint(self, sample: zenoh.Sample) -> None:
+        self._inbox.append(sample.payload.to_bytes())
+        self.wake.set()
+
     def _on_runtime(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
             self._runtime_tokens.add(str(sample.key_expr))
@@ -83,22 +93,41 @@ class ArmBridge:
                 wd.fault(self.reading.errors, f"the robot reports {', '.join(self.reading.errors)}", self.reading.q)
         except DriverFault as fault:
             wd.fault(fault.names, fault.detail, self.reading.q)
-        now, q = self.reading.time, self.reading.q
         wd.runtime_alive = bool(self._runtime_tokens)
+        self._take_setpoints()
+        self._take_gripper()
+        self._command()
+        self._publish()
+        self._serve_requests()
+        self.ticks += 1
+
+    def apply_arrivals(self) -> None:
+        """Between ticks: apply the set points that arrived since (on the tick's reading), publish the
+        state again with them applied. Nothing to do when none came."""
+        if not self._inbox:
+            return
+        if self._take_setpoints():
+            self._command()
+            self._publish()
+
+    def _take_setpoints(self) -> bool:
+        """Offer the queued set points to the watchdog; True when one was taken (or one faulted the arm)."""
+        wd, now, q = self.watchdog, self.reading.time, self.reading.q
+        seq, faults = wd.applied_seq, wd.faults
         while self._inbox:
             try:
                 wd.offer(Setpoint.decode(self._inbox.popleft()), now, q)
             except CodecError:
                 self.malformed += 1
-        self._take_gripper()
+        return wd.applied_seq != seq or wd.faults != faults
+
+    def _command(self) -> None:
+        wd, now, q = self.watchdog, self.reading.time, self.reading.q
         target = wd.target(now, q)
         try:
             self.driver.command(target.q, target.dq)
         except DriverFault as fault:
             wd.fault(fault.names, fault.detail, q)
-        self._publish()
-        self._serve_requests()
-        self.ticks += 1
 
     def _take_gripper(self) -> None:
         try:
@@ -161,10 +190,28 @@ class ArmBridge:
         self.driver.stop()
 
 
-def run(bridges: Sequence[ArmBridge], pace: Callable[[], None], stop: threading.Event) -> None:
-    """The bridges' control loop: step every arm, then wait for the next period, until `stop`."""
+class Pacer(Protocol):
+    def remaining(self) -> float:
+        """Seconds of wall time until the next tick is due (<= 0: due now)."""
+
+    def advance(self) -> None:
+        """The tick starts now."""
+
+
+def run(bridges: Sequence[ArmBridge], pace: Pacer, stop: threading.Event,
+        between: Callable[[], None] = lambda: None) -> None:
+    """The bridges' control loop until `stop`: step every arm, run `between` (the twin steps its plant),
+    then until the next tick is due apply set points as they arrive. The bridges share one wake event."""
+    wake = bridges[0].wake if bridges else threading.Event()
+    assert all(b.wake is wake for b in bridges), "the bridges of one loop share one wake event"
     while not stop.is_set():
+        pace.advance()
         for bridge in bridges:
             bridge.step()
-        pace()
+        between()
+        while (left := pace.remaining()) > 0 and not stop.is_set():
+            if wake.wait(left):
+                wake.clear()
+                for bridge in bridges:
+                    bridge.apply_arrivals()
 

@@ -48,6 +48,10 @@ class ArmDriver(ABC):
     @abstractmethod
     def read(self) -> Reading: ...
 
+    def time(self) -> float:
+        """The robot's clock (s), cheaply: what the bridge's loop paces its ticks by."""
+        return self.read().time
+
     @abstractmethod
     def command(self, q: np.ndarray, dq: np.ndarray) -> None:
         """The target the robot's joint impedance loop tracks from now on."""

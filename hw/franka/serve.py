@@ -16,7 +16,7 @@ import zenoh
 from hw.franka.bridge import ArmBridge, run
 from hw.franka.drivers import make_driver
 from hw.franka.keys import BridgeKeys
-from hw.franka.pacing import Periodic
+from hw.franka.pacing import RobotPaced
 from hw.franka.spec import BridgeSpec
 from hw.franka.watchdog import Watchdog
 from transport.zenoh_config import service_config
@@ -49,7 +49,7 @@ def serve_arm(spec: BridgeSpec, arm: str, stop: threading.Event, ready: Callable
                                spec.franka.request_timeout_s)
             ready(f"robot bridge '{arm}' ready on {spec.endpoint(arm)} ({info.driver} -> {host})")
             try:
-                run([bridge], Periodic(1.0 / spec.control.rate_hz), stop)
+                run([bridge], RobotPaced(1.0 / spec.control.rate_hz, driver.time), stop)
             finally:
                 bridge.close()
     finally:
@@ -73,14 +73,15 @@ def serve_twin(spec: BridgeSpec, stop: threading.Event, ready: Callable[[str], N
     endpoints = [spec.endpoint(arm) for arm in spec.arm_names]
     with _session(endpoints) as session:
         bridges = []
+        wake = threading.Event()
         try:
             for arm in spec.arm_names:
                 driver = TwinArmDriver(rig, arm)
                 bridges.append(ArmBridge(arm, driver, driver.start(), Watchdog(spec.guards()), session, keys,
-                                         spec.franka.request_timeout_s))
+                                         spec.franka.request_timeout_s, wake))
             rig.serve_cameras(session, keys)
             ready(f"robot twin ready on {', '.join(endpoints)} (arms {', '.join(spec.arm_names)})")
-            run(bridges, rig.pace, stop)
+            run(bridges, rig.pacer, stop, between=rig.between_ticks)
         finally:
             for bridge in bridges:
                 bridge.close()

@@ -28,7 +28,7 @@ class TwinRig:
 
     def __init__(self, sim: SimBackend, period_s: float, reply_timeout_s: float) -> None:
         self.sim = sim
-        self._pace = Periodic(period_s)
+        self.pacer = Periodic(period_s)
         self._reply_timeout_s = reply_timeout_s
         self._renders: queue.SimpleQueue[tuple[str, Future]] = queue.SimpleQueue()
         self._queryables: list[zenoh.Queryable] = []
@@ -49,8 +49,9 @@ class TwinRig:
                     query.reply_err(encode_error("camera", f"{type(error).__name__}: {error}"))
         return on_query
 
-    def pace(self) -> None:
-        """Between two ticks: render the frames asked for, step the plant one period, keep the period."""
+    def between_ticks(self) -> None:
+        """After a tick: render the frames asked for, step the plant one period (the loop then keeps the
+        period, applying set points as they come: the plant takes them at its next step)."""
         while True:
             try:
                 camera, done = self._renders.get_nowait()
@@ -61,7 +62,6 @@ class TwinRig:
             except Exception as error:  # noqa: BLE001 - handed to the query
                 done.set_exception(error)
         self.sim.wait_tick()
-        self._pace()
 
     def close(self) -> None:
         for queryable in self._queryables:

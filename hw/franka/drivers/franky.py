@@ -57,6 +57,9 @@ class FrankyDriver(ArmDriver):
                        gripper_speed=self._gripper.speed, mode=s.robot_mode.name,
                        errors=error_names(s.current_errors))
 
+    def time(self) -> float:
+        return self._robot.state.time.to_sec()
+
     def command(self, q: np.ndarray, dq: np.ndarray) -> None:
         if not self._tracker.is_running:
             raise DriverFault(error_names(self._robot.state.last_motion_errors) or ("motion_stopped",),

@@ -53,6 +53,9 @@ class PandaPyDriver(ArmDriver):
                        tau_ext=np.array(s.tau_ext_hat_filtered), gripper_width=self._gripper.width,
                        gripper_speed=self._gripper.speed, mode=s.robot_mode.name, errors=error_names(s.current_errors))
 
+    def time(self) -> float:
+        return self._panda.get_state().time.to_sec()
+
     def command(self, q: np.ndarray, dq: np.ndarray) -> None:
         self._controller.set_control(q, dq)
 
