@@ -1,6 +1,8 @@
-"""One contract for `hw.Backend`, run over the sim backend and over `FrankaBackend` + the sim twin
-bridge (the real Zenoh path, a real bridge process). The twin-only part at the end checks what only a
-bridge does: sequence and time-to-live filtering, the guards, faults and their explicit recovery."""
+"""One contract for `hw.Backend`, run over the sim backend, over `FrankaBackend` + the sim twin bridge (the
+real Zenoh path, a real bridge process) and over `FrankaBackend` + one franky bridge process per arm
+against franky-sim (libfranka 0.21 speaking the FR3's FCI protocol to MuJoCo, from its own cached venv).
+The part at the end checks what only a bridge does, over the twin and the franky bridges: sequence and
+time-to-live filtering, the guards, faults and their explicit recovery."""
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -24,12 +26,12 @@ TIMEOUT = CFG.controller.command_timeout_s
 DT = 1.0 / CFG.controller.rate_hz
 
 
-@pytest.fixture(scope="module", params=["sim", "twin"])
+@pytest.fixture(scope="module", params=["sim", "twin", "franky"])
 def backend(request) -> Iterator[Backend]:
     if request.param == "sim":
         robot: Backend = SimBackend(CFG.backend.sim, CFG.arms, CFG.controller, CFG.scene)
     else:
-        robot = FrankaBackend(request.getfixturevalue("twin").spec)
+        robot = FrankaBackend(request.getfixturevalue(request.param).spec)
     robot.start()
     yield robot
     robot.close()
@@ -109,7 +111,9 @@ def test_a_stale_stream_holds_within_the_timeout_plus_a_tick_and_resumes(backend
     while not backend.health("left").stale:
         backend.wait_tick()
         assert backend.time() - t_last <= TIMEOUT + 3 * DT, "the arm did not hold within the timeout"
-    assert backend.time() - t_last >= TIMEOUT - DT
+    # the last set point was stamped one tick before t_last: on a real bridge a tick of robot time may last
+    # a little longer than the period (it starts once the robot's clock has moved on by a period)
+    assert backend.time() - t_last >= TIMEOUT - 3 * DT
     for _ in range(int(0.2 / DT)):
         backend.wait_tick()
     assert np.abs(backend.read("left").q - q["left"]).max() < 5e-3
@@ -128,23 +132,29 @@ def test_the_gripper_closes_and_opens(backend):
     assert backend.read("left").gripper_width > 0.075
 
 
-# -- what only a bridge does (FrankaBackend + the twin) --------------------------------------------------
+# -- what only a bridge does (FrankaBackend + the twin, + the franky bridges) ---------------------------------
+@pytest.fixture(params=["twin", "franky"])
+def bridge(request):
+    """What runs the bridges: `.spec` is what a runtime connects with."""
+    return request.getfixturevalue(request.param)
+
+
 def publish(robot: FrankaBackend, arm: str, sp: Setpoint) -> None:
     robot._session.put(BridgeKeys(robot.spec.franka.prefix).setpoint(arm), sp.encode())
 
 
-def test_late_and_out_of_order_set_points_are_dropped(twin):
-    robot = FrankaBackend(twin.spec)
+def test_late_and_out_of_order_set_points_are_dropped(bridge):
+    robot = FrankaBackend(bridge.spec)
     robot.start()
     try:
         hold(robot, 0.1)
-        before = ask(twin.spec, "left", "info")["dropped"]
+        before = ask(bridge.spec, "left", "info")["dropped"]
         q = robot.read("left").q
         stamp = robot._reports["left"].time
         publish(robot, "left", Setpoint(robot._session_id, 0, q + 0.05, np.zeros(7), stamp, TIMEOUT))  # old seq
         publish(robot, "left", Setpoint(robot._session_id, 10**6, q + 0.05, np.zeros(7), stamp - 1.0, TIMEOUT))
         hold(robot, 0.05, {"left": q, "right": robot.read("right").q})
-        after = ask(twin.spec, "left", "info")["dropped"]
+        after = ask(bridge.spec, "left", "info")["dropped"]
         assert after.get("out_of_order", 0) > before.get("out_of_order", 0)
         assert after.get("late", 0) > before.get("late", 0)
         assert np.abs(robot.read("left").q - q).max() < 2e-3, "a dropped set point moved the arm"
@@ -157,8 +167,8 @@ def test_late_and_out_of_order_set_points_are_dropped(twin):
     ("position_limit", lambda q, dq: (np.r_[q[:3], 0.5, q[4:]], dq)),
     ("velocity_limit", lambda q, dq: (q, dq + np.r_[0, 0, 0, 0, 0, 0, 3.0])),
 ])
-def test_a_guard_faults_the_arm_which_holds_until_recovered(twin, fault, change):
-    robot = FrankaBackend(twin.spec)
+def test_a_guard_faults_the_arm_which_holds_until_recovered(bridge, fault, change):
+    robot = FrankaBackend(bridge.spec)
     robot.start()
     try:
         hold(robot, 0.05)
@@ -174,7 +184,7 @@ def test_a_guard_faults_the_arm_which_holds_until_recovered(twin, fault, change)
         assert robot._reports["left"].faults == (fault,), "a fault cleared itself"
     finally:
         robot.close()
-    assert recover(twin.spec, "left") == 0
-    again = FrankaBackend(twin.spec)
+    assert recover(bridge.spec, "left") == 0
+    again = FrankaBackend(bridge.spec)
     again.start()  # starts: no fault left
     again.close()
