@@ -52,15 +52,22 @@ def _own_services(seed: int) -> list[str]:
             f"services.affordance.endpoint=tcp/127.0.0.1:{base + 1}"]
 
 
+# An evaluation's episodes are recorded for review at a reduced rate unless the command line says otherwise
+# (`--set recording.enabled=false` turns it off, `--set recording.scene_hz=30` puts a rate back): the 3D scene
+# at 10 Hz, a colour image every 2 s at half scale, every frame perception took, the joints every tick.
+REVIEW_RECORDING = ["recording.scene_hz=10", "recording.camera_hz=0.5", "recording.camera_scale=0.5"]
+
+
 def episode_config(config_path: str, overrides: list[str], spec: EpisodeSpec):
-    """The config of the episode `spec`: the file, the overrides, then the spec's seed and object."""
+    """The config of the episode `spec`: the file, the evaluation's recording rates, the overrides, then the
+    spec's seed and object."""
     from runtime.config import load_config
 
     episode = [f"seed={spec.seed}", f"scene.placement_seed={spec.seed}", f"scene.object.category={spec.category}",
                f"scene.object.instance={spec.instance}"]
-    cfg = load_config(config_path, [*overrides, *episode])
+    cfg = load_config(config_path, [*REVIEW_RECORDING, *overrides, *episode])
     if cfg.services.launch == "auto":  # parallel episodes each start their own services: keep them apart
-        cfg = load_config(config_path, [*overrides, *episode, *_own_services(spec.seed)])
+        cfg = load_config(config_path, [*REVIEW_RECORDING, *overrides, *episode, *_own_services(spec.seed)])
     return cfg
 
 

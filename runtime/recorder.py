@@ -52,6 +52,17 @@ def blueprint(arms: tuple[str, ...], cameras: list[str]) -> rrb.Blueprint:
                          collapse_panels=True)
 
 
+DEPTH_UNITS_PER_M = 1000  # depth is recorded in millimetres (uint16, PNG): what a depth camera gives, 1/8 the size
+
+
+def depth_archetype(depth_m: np.ndarray) -> rr.EncodedDepthImage | rr.DepthImage:
+    """A depth image (metres, float; no return = NaN/inf) as the recording keeps it: millimetres in a
+    16-bit PNG (lossless at that resolution; 0 where there was no return or beyond 65 m)."""
+    mm = np.where(np.isfinite(depth_m), np.round(depth_m * DEPTH_UNITS_PER_M), 0.0)
+    mm = np.where((mm > 0) & (mm < 65536), mm, 0).astype(np.uint16)
+    return rr.DepthImage(mm, meter=DEPTH_UNITS_PER_M).compress()
+
+
 def quat_xyzw(R: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(R).as_quat()
 
@@ -70,6 +81,8 @@ class Recorder:
         self._groups: dict[str, tuple[list[tuple[str, int]], tuple[list, list, list]]] = {}
         self._poses: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
         self._pending = 0
+        self._deadbands: dict[str, float] = {}
+        self._last_kept: dict[str, np.ndarray] = {}
         self._lock = threading.Lock()
         self._last_image_time: dict[str, float] = {}
         self.rec: rr.RecordingStream | None = None
@@ -112,10 +125,14 @@ class Recorder:
             times.append(self.sim_time)
             rows.append(row)
 
-    def series_group(self, name: str, parts: list[tuple[str, int]]) -> None:
-        """Declare a row layout: `parts` are (entity path, number of values) in row order."""
+    def series_group(self, name: str, parts: list[tuple[str, int]], deadbands: dict[str, float] | None = None) -> None:
+        """Declare a row layout: `parts` are (entity path, number of values) in row order. An entity given a
+        dead band in `deadbands` keeps only the rows that moved more than it from the last one kept, with the
+        row before each (so a plateau is drawn flat up to where it ends) and the last row of each flush: a
+        plot of it is within twice the band of every tick's value, and a resting gripper costs nothing."""
         with self._lock:
             self._groups[name] = (parts, ([], [], []))
+            self._deadbands.update(deadbands or {})
 
     def group_row(self, name: str, row: np.ndarray) -> None:
         """One tick's values for all the entities of a group, in one call (the per-tick hot path)."""
@@ -161,9 +178,14 @@ class Recorder:
             if steps:
                 table, start, indexes = np.vstack(rows), 0, self._indexes(steps, times)
                 for path, width in parts:
-                    self.rec.send_columns(path, indexes=indexes,
-                                          columns=rr.Scalars.columns(scalars=table[:, start:start + width]))
+                    values = table[:, start:start + width]
                     start += width
+                    if path in self._deadbands:
+                        keep = self._deadband_rows(path, values)
+                        self.rec.send_columns(path, indexes=self._indexes(np.asarray(steps)[keep], np.asarray(times)[keep]),
+                                              columns=rr.Scalars.columns(scalars=values[keep]))
+                        continue
+                    self.rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
                 steps.clear(), times.clear(), rows.clear()
         self._flush_poses()
 
@@ -185,6 +207,19 @@ class Recorder:
                                                                  quaternion=quats[start:start + len(rs)]))
             start += len(rs)
             steps.clear(), times.clear(), ts.clear(), rs.clear()
+
+    def _deadband_rows(self, path: str, values: np.ndarray) -> np.ndarray:
+        """Which rows of `values` (this flush's, in order) `path`'s dead band keeps (see `series_group`)."""
+        band, last = self._deadbands[path], self._last_kept.get(path)
+        moved = np.zeros(len(values), dtype=bool)
+        for i, row in enumerate(values):
+            if last is None or np.abs(row - last).max() > band:
+                moved[i], last = True, row
+        keep = moved.copy()
+        keep[:-1] |= moved[1:]  # the end of the plateau before each move
+        keep[-1] = True
+        self._last_kept[path] = values[-1]
+        return keep
 
     @staticmethod
     def _indexes(steps: list, times: list) -> list:
@@ -214,10 +249,10 @@ class Recorder:
             (f"{base}/rgb", rr.Image(frame.rgb).compress(jpeg_quality=85)),
         ]
         if isinstance(frame, Frame):
-            depth = np.where(np.isfinite(frame.depth), frame.depth, 0.0).astype(np.float32)
-            archetypes.append((f"{base}/depth", rr.DepthImage(depth, meter=1.0)))
+            archetypes.append((f"{base}/depth", depth_archetype(frame.depth)))
             if frame.labels is not None:
-                archetypes.append((f"{base}/labels", rr.SegmentationImage(frame.labels.astype(np.uint16))))
+                labels = frame.labels.astype(np.uint8 if frame.labels.max(initial=0) < 256 else np.uint16)
+                archetypes.append((f"{base}/labels", rr.SegmentationImage(labels)))
         with self._lock:
             if self.rec is None:
                 return

@@ -18,8 +18,9 @@ PHASE_PLOTS: dict[str, list[tuple[str, list[str]]]] = {
     "pick": [("gripper widths", ["+ /joints/*/gripper_width"]), ("finger-gap checks (mm)", ["+ /task/pick/**"])],
     "align": [("in-hand miss (mm)", ["+ /task/align/*/target_miss_mm"]),
               ("in-hand miss (deg)", ["+ /task/align/*/target_miss_deg"]), ("gripper widths", ["+ /joints/*/gripper_width"])],
-    "assemble": [("force against the motion (N)", ["+ /task/assemble/*/force*"]),
-                 ("TCP lag (mm)", ["+ /task/assemble/*/tcp_lag*"])],
+    "assemble": [("force against the motion (N)", ["+ /task/assemble/*/force_against_motion_n",
+                                                   "+ /task/assemble/*/force_baseline_n"]),
+                 ("TCP lag (mm)", ["+ /task/assemble/*/tcp_lag_mm", "+ /task/assemble/*/tcp_lag_baseline_mm"])],
     "cap_close": [("seat check (mm)", ["+ /task/cap_close/**"]), ("gripper widths", ["+ /joints/*/gripper_width"])],
 }
 # skill -> what it draws in 3D besides the robots and the objects
@@ -28,6 +29,11 @@ PHASE_SCENE: dict[str, list[str]] = {
     "align": ["/world/plan/alignment_target/**", "/world/plan/assembly_direction"],
     "assemble": ["/world/plan/assembly_motion", "/world/events/**"],
 }
+
+
+def per_arm(contents: list[str], arms: list[str]) -> list[str]:
+    """The `*` of an entity filter (which Rerun's filters take only as a trailing `/**`) as each arm."""
+    return [c.replace("/*/", f"/{a}/") for c in contents for a in (arms if "/*/" in c else [None])]
 
 
 def failure_blueprint(r: Review, arms: list[str], cameras: list[str]) -> rrb.Blueprint:
@@ -43,7 +49,7 @@ def failure_blueprint(r: Review, arms: list[str], cameras: list[str]) -> rrb.Blu
                                         "+ /world/cameras/**", *extra, *hidden])
     cams = [rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=f"camera {c}",
                               contents=["+ $origin/**", "- $origin/depth", "- $origin/labels"]) for c in cameras]
-    plots = [rrb.TimeSeriesView(origin="/", contents=contents, name=title, time_ranges=shown)
+    plots = [rrb.TimeSeriesView(origin="/", contents=per_arm(contents, arms), name=title, time_ranges=shown)
              for title, contents in PHASE_PLOTS.get(phase or "", [])]
     plots += [rrb.TimeSeriesView(origin=f"/joints/{a}/q", name=f"{a} joints", time_ranges=shown) for a in arms]
     logs = rrb.Horizontal(rrb.TextLogView(origin="/", name="task log"),

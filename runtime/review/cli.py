@@ -1,4 +1,4 @@
-"""`runtime review RUN_DIR|file.rrd [--json] [--frames DIR] [--open]` and
+"""`runtime review RUN_DIR|file.rrd [--json] [--frames DIR] [--open] [--screenshot PNG]` and
 `runtime review --compare RUN_A RUN_B`. Exit codes: 0 reviewed, 2 an unreadable recording or bad usage."""
 from __future__ import annotations
 
@@ -42,6 +42,15 @@ def cmd_review(args) -> int:
         from runtime.review.viewer import open_viewer
 
         print(open_viewer(run, r), file=sys.stderr if args.json else sys.stdout)
+    if args.screenshot is not None:
+        from runtime.review.viewer import screenshot
+
+        try:
+            shot = screenshot(run, r, args.screenshot)
+        except RuntimeError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        print(f"screenshot of the viewer at the failure: {shot}", file=sys.stderr if args.json else sys.stdout)
     return EXIT_OK
 
 
@@ -63,6 +72,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--frames", type=Path, default=None, metavar="DIR",
                    help="write PNGs of the camera at each phase boundary and at the failure")
     p.add_argument("--open", action="store_true", help="open the Rerun viewer with a blueprint made for the failure")
+    p.add_argument("--screenshot", type=Path, default=None, metavar="PNG",
+                   help="a PNG of what --open shows, from a headless viewer (needs software Vulkan)")
     p.add_argument("--compare", action="store_true",
                    help="two runs: the first differing transition and when the joint traces diverge")
     p.set_defaults(func=cmd_review)
