@@ -72,7 +72,9 @@ class LimitsConfig(Strict):
     velocity: Vec7 = list(panda.DQ_MAX)
     acceleration: Vec7 = list(panda.DDQ_MAX)
     jerk: Vec7 = list(panda.DDDQ_MAX)
-    position_margin_rad: Annotated[float, Field(ge=0.0, le=0.2)] = 0.01
+    # Commanded joint positions (goals, IK solutions) stay this far inside the datasheet range, so that
+    # tracking overshoot does not trip a real Panda's joint-limit reflex.
+    position_margin_rad: Annotated[float, Field(ge=0.05, le=0.2)] = 0.05
 
     @field_validator("velocity")
     @classmethod

@@ -116,10 +116,10 @@ def move_until_blocked(ctx: SkillContext, goals: dict[str, np.ndarray], speed: f
 def stream_tcp(ctx: SkillContext, arms: Sequence[str], poses_at: Callable[[float], dict[str, np.ndarray]],
                replan_s: float, reactions: Sequence[Reaction], after_goals: Sequence[Reaction] = (),
                unreachable: Callable[[list[str], float], str] | None = None,
-               precise: bool = False) -> Generator[None, None, str]:
+               precise: bool = False, accel: float | None = None) -> Generator[None, None, str]:
     """Stream TCP goals to the trajectory generator, which retargets online: every `replan_s`, IK for
     `poses_at(elapsed_s)` (each arm seeded by its previous goal, at first its measured joints) at full
-    speed. Each tick `reactions` are asked before the goals and `after_goals` after them; the first that
+    speed and `accel` x the acceleration and jerk limits (default: all of them; a held piece wants less). Each tick `reactions` are asked before the goals and `after_goals` after them; the first that
     holds ends the stream. An arm without an IK solution keeps its previous goal, or, with `unreachable`
     (stuck arms, elapsed_s -> reason), ends the stream. At the end the arms hold where they measurably
     are; returns the reason."""
@@ -139,20 +139,21 @@ def stream_tcp(ctx: SkillContext, arms: Sequence[str], poses_at: Callable[[float
                 break
             for arm, q in goals.items():
                 if q is not None:
-                    ctx.set_goal(arm, q, 1.0)
+                    ctx.set_goal(arm, q, 1.0, accel)
                     seeds[arm] = q
             next_goal_at = now + replan_s
         if why := first_reason(after_goals, now - t0):
             break
         yield
-    hold_where_measured(ctx, arms)
+    hold_where_measured(ctx, arms, accel)
     return why
 
 
-def hold_where_measured(ctx: SkillContext, arms: Sequence[str]) -> None:
-    """Compliant: each arm's goal becomes where it measurably is, so the joint impedance stops pushing."""
+def hold_where_measured(ctx: SkillContext, arms: Sequence[str], accel: float | None = None) -> None:
+    """Compliant: each arm's goal becomes where it measurably is, so the joint impedance stops pushing
+    (`accel` as for `move_joints`)."""
     for arm in arms:
-        ctx.set_goal(arm, ctx.state(arm).q, COMPLIANT_SPEED)
+        ctx.set_goal(arm, ctx.state(arm).q, COMPLIANT_SPEED, accel)
 
 
 def move_grippers(ctx: SkillContext, goals: dict[str, tuple[float, float | None]], settle_s: float = 0.1,

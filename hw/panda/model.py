@@ -15,6 +15,7 @@ import importlib.util
 import xml.etree.ElementTree as ET
 from functools import cache
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -72,21 +73,36 @@ def _set_inertial(link: ET.Element, mass: float, com: tuple, inertia: tuple) -> 
 # pad points per finger give the grip torsional friction, as a real pad's contact area does.
 PAD_SPHERE_RADIUS_M = 0.002
 PAD_SPHERES_XZ = tuple((x, z) for x in (-0.007, 0.007) for z in (0.039, 0.052))
+# Or one compliant hydroelastic pad per finger over the same area (its face on the contact plane, 5 mm
+# deep): it conforms to a curved or slanted face, where only one sphere of the grid touches and the piece
+# pivots about the finger line (measured: a bottle shard grasped across 53 mm turned 33 deg on the lift).
+COMPLIANT_PAD_BOX = ((0.0, 0.005, 0.0455), (0.018, 0.010, 0.017))  # centre, size
+COMPLIANT_PAD_MODULUS_PA = 5e6
+COMPLIANT_PAD_DISSIPATION_S_PER_M = 5.0
+PadModel = Literal["spheres", "compliant"]
 # The rest of the finger, recessed behind the pad surface (y = 0 is the pad's contact plane).
 FINGER_BODY_BOX = ((0.0, 0.0145, 0.027), (0.021, 0.023, 0.054))  # centre, size
 
 
-def _finger_collisions(link: ET.Element, yaw: str) -> None:
+def _finger_collisions(link: ET.Element, yaw: str, pads: PadModel) -> None:
     for collision in link.findall("collision"):
         link.remove(collision)
 
-    def add(xyz: tuple[float, float, float], shape: str, **attrs: str) -> None:
+    def add(xyz: tuple[float, float, float], shape: str, **attrs: str) -> ET.Element:
         col = ET.SubElement(link, "collision")
         ET.SubElement(col, "origin", rpy=f"0 0 {yaw}", xyz=" ".join(map(repr, _yawed(xyz, yaw))))
         ET.SubElement(ET.SubElement(col, "geometry"), shape, **attrs)
+        return col
 
-    for x, z in PAD_SPHERES_XZ:
-        add((x, PAD_SPHERE_RADIUS_M, z), "sphere", radius=repr(PAD_SPHERE_RADIUS_M))
+    if pads == "spheres":
+        for x, z in PAD_SPHERES_XZ:
+            add((x, PAD_SPHERE_RADIUS_M, z), "sphere", radius=repr(PAD_SPHERE_RADIUS_M))
+    else:
+        centre, size = COMPLIANT_PAD_BOX
+        props = ET.SubElement(add(centre, "box", size=" ".join(map(repr, size))), f"{{{DRAKE_NS}}}proximity_properties")
+        ET.SubElement(props, f"{{{DRAKE_NS}}}compliant_hydroelastic")
+        ET.SubElement(props, f"{{{DRAKE_NS}}}hydroelastic_modulus", value=repr(COMPLIANT_PAD_MODULUS_PA))
+        ET.SubElement(props, f"{{{DRAKE_NS}}}hunt_crossley_dissipation", value=repr(COMPLIANT_PAD_DISSIPATION_S_PER_M))
     centre, size = FINGER_BODY_BOX
     add(centre, "box", size=" ".join(map(repr, size)))
 
@@ -104,7 +120,7 @@ def _set_limit(joint: ET.Element, lower: float, upper: float, velocity: float, e
 
 
 @cache
-def panda_urdf(name: str) -> str:
+def panda_urdf(name: str, pads: PadModel = "spheres") -> str:
     """The wheel's Panda URDF with robot name `name`, identified inertias, datasheet limits and no
     self-collision."""
     root = ET.parse(franka_panda_dir() / "panda.urdf").getroot()
@@ -122,8 +138,8 @@ def panda_urdf(name: str) -> str:
             if mesh is not None and "/visual/" in mesh.get("filename", ""):
                 for material in visual.findall("material"):
                     visual.remove(material)
-    _finger_collisions(links["panda_leftfinger"], "0")
-    _finger_collisions(links["panda_rightfinger"], "3.14159265359")
+    _finger_collisions(links["panda_leftfinger"], "0", pads)
+    _finger_collisions(links["panda_rightfinger"], "3.14159265359", pads)
     joints = {joint.get("name"): joint for joint in root.findall("joint")}
     for i, joint_name in enumerate(ARM_JOINTS):
         joint = joints[joint_name]
@@ -139,13 +155,13 @@ def panda_urdf(name: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def add_panda(plant: MultibodyPlant, name: str, X_WB: np.ndarray) -> ModelInstanceIndex:
+def add_panda(plant: MultibodyPlant, name: str, X_WB: np.ndarray, pads: PadModel = "spheres") -> ModelInstanceIndex:
     """Add one Panda as model instance `name`, `panda_link0` welded at `X_WB` (4x4), with actuators on
     its 9 joints (gains unset: the sim backend gives them PD gains), and the TCP frame (`tcp_frame`).
     The fingers are coupled (the URDF's <mimic>), which needs a SAP-family contact solver."""
     parser = Parser(plant)
     parser.package_map().Add("meshes", str(clean_mesh_dir(franka_panda_dir() / "meshes")))
-    (instance,) = parser.AddModelsFromString(panda_urdf(name), "urdf")
+    (instance,) = parser.AddModelsFromString(panda_urdf(name, pads), "urdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance), RigidTransform(X_WB))
     for joint_name in JOINTS:
         joint = plant.GetJointByName(joint_name, instance)

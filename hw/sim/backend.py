@@ -33,7 +33,8 @@ from hw.panda.model import ARM_JOINTS, FINGER_JOINTS, add_panda
 from hw.sim.bodies import FreeBody, add_free_body
 from hw.sim.camera import CameraRig
 from hw.sim.config import SceneConfig, SimConfig, TableConfig
-from hw.sim.scene import add_table, set_friction
+from hw.sim.rolling import RollingResistance
+from hw.sim.scene import add_table, make_rigid_hydroelastic, set_friction
 from hw.sim.truth import SimTruth, body_key
 from hw.types import ArmHealth, ArmState, ColourImage, ContactReading, Frame, GripperCommand, JointCommand
 
@@ -74,7 +75,7 @@ class SimBackend(Backend):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(_plant_config(sim), builder)
         placed = _place(list(pieces or []), self._arms, scene, seed)
-        self._instances, self._pieces = _populate(plant, scene_graph, self._arms, scene, placed)
+        self._instances, self._pieces = _populate(plant, scene_graph, self._arms, scene, placed, sim.finger_pads)
         self._set_gains(plant)
         plant.Finalize()
         self._diagram = builder.Build()
@@ -83,10 +84,11 @@ class SimBackend(Backend):
         self._simulator.set_target_realtime_rate(sim.realtime_rate)
         self._root = self._simulator.get_mutable_context()
         self._ctx = plant.GetMyMutableContextFromRoot(self._root)
+        self._rolling = RollingResistance(plant, self._pieces.values(), sim.rolling_damping_s, self._period)
         # Cameras look at a twin of the plant that only renders, so that stepping never pays for keeping
         # render engines up to date.
         self._cameras = (
-            CameraRig(scene.cameras, lambda p, sg: _populate(p, sg, self._arms, scene, placed), _plant_config(sim))
+            CameraRig(scene.cameras, lambda p, sg: _populate(p, sg, self._arms, scene, placed, sim.finger_pads), _plant_config(sim))
             if scene.cameras
             else None
         )
@@ -231,6 +233,7 @@ class SimBackend(Backend):
         with self._lock:
             self._update_inputs()
             self._simulator.AdvanceTo(self._root.get_time() + self._period)
+            self._rolling.apply(self._ctx)
 
     # -- cameras and truth ----------------------------------------------------------------------------
     def cameras(self) -> tuple[str, ...]:
@@ -255,17 +258,20 @@ class SimBackend(Backend):
 
 
 def _plant_config(sim: SimConfig) -> MultibodyPlantConfig:
+    """Point contact everywhere, except between compliant pads and the pieces (rigid hydroelastic)."""
     return MultibodyPlantConfig(
-        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation, contact_model="point"
+        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation,
+        contact_model="point" if sim.finger_pads == "spheres" else "hydroelastic_with_fallback",
     )
 
 
 def _populate(
     plant: MultibodyPlant, scene_graph: SceneGraph, arms: Sequence[ArmConfig], scene: SceneConfig,
-    placed: list[tuple[Piece, np.ndarray]],
+    placed: list[tuple[Piece, np.ndarray]], pads: str,
 ) -> tuple[dict[str, ModelInstanceIndex], dict[str, RigidBody]]:
-    """Everything the world holds: the two Pandas, the table and the free bodies, with friction set."""
-    instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix()) for arm in arms}
+    """Everything the world holds: the two Pandas (with `pads`), the table and the free bodies, with
+    friction set."""
+    instances = {arm.name: add_panda(plant, arm.name, arm.base.matrix(), pads) for arm in arms}
     add_table(plant, scene.table)
     bodies = {}
     for piece, X_WB in placed:
@@ -277,6 +283,8 @@ def _populate(
             bodies[piece.name] = add_piece(plant, piece, piece.name, friction=scene.friction)
             plant.SetDefaultFloatingBaseBodyPose(bodies[piece.name], RigidTransform(X_WB))
     set_friction(plant, scene_graph, scene.friction)
+    if pads == "compliant":
+        make_rigid_hydroelastic(plant, scene_graph, list(bodies.values()))
     return instances, bodies
 
 

@@ -15,6 +15,12 @@ class SimConfig(Strict):
     contact_approximation: Literal["lagged", "sap", "similar"] = "lagged"
     # 0 = as fast as possible; 1 = wall-clock paced.
     realtime_rate: Annotated[float, Field(ge=0.0)] = 0.0
+    # The free bodies' spin decays with this time constant (s): the rolling resistance point contact lacks
+    # (hw/sim/rolling.py); 0 = none, and a dropped piece rocks on its curved face for tens of seconds.
+    rolling_damping_s: Annotated[float, Field(ge=0.0, le=10.0)] = 0.1
+    # The fingertip pads (hw/panda/model.py): a 2 x 2 grid of small rigid spheres (point contact), or one
+    # compliant hydroelastic pad per finger, which conforms to curved and slanted faces.
+    finger_pads: Literal["spheres", "compliant"] = "compliant"
 
 
 class CameraConfig(Strict):

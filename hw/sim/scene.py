@@ -1,8 +1,9 @@
-"""The static scene of the sim: the table, and friction on every contact geometry."""
+"""The static scene of the sim: the table, friction on every contact geometry, and the free bodies' rigid
+hydroelastic surfaces for the compliant finger pads to press on."""
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Box, ProximityProperties, RoleAssign, SceneGraph
+from pydrake.geometry import AddRigidHydroelasticProperties, Box, ProximityProperties, RoleAssign, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import RigidBody, default_model_instance
@@ -40,3 +41,15 @@ def set_friction(plant: MultibodyPlant, scene_graph: SceneGraph, mu: float) -> i
         scene_graph.AssignRole(source, gid, updated, RoleAssign.kReplace)
         count += 1
     return count
+
+
+def make_rigid_hydroelastic(plant: MultibodyPlant, scene_graph: SceneGraph, bodies: list[RigidBody]) -> None:
+    """Give every collision geometry of `bodies` a rigid hydroelastic surface (compliant pads meet them with
+    a pressure patch; everything else still meets them with point contact). Before the context exists."""
+    inspector = scene_graph.model_inspector()
+    source = plant.get_source_id()
+    for body in bodies:
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            updated = ProximityProperties(inspector.GetProximityProperties(gid))
+            AddRigidHydroelasticProperties(updated)
+            scene_graph.AssignRole(source, gid, updated, RoleAssign.kReplace)

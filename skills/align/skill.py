@@ -31,17 +31,12 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
+from skills.align.reach import ROLLS_DEG, SHIFTS_M, alignment_poses, clash_at
 from skills.align.targets import gripper_targets, piece_targets
-from skills.arm_clearance import chain_segments, clash
 from skills.base import Result, Run, Skill, SkillParams
-from skills.geometry import pose_error, translated, turned_about
+from skills.geometry import pose_error
 from skills.motion import move_until_blocked, solve_ik_within_limits
 from skills.task_state import Alignment
-
-ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
-SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
-            (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
-
 
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
@@ -124,8 +119,7 @@ class AlignSkill(Skill):
         ctx = self.ctx
         assemblable = reachable = None  # fallbacks: reached at both poses (something meets); at the gap only
         clashes: dict[str, int] = {}
-        for offset, roll in [(o, r) for o in SHIFTS_M for r in ROLLS_DEG]:
-            M = translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset))
+        for M, roll in alignment_poses(planned, direction):
             targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
             if any(q is None for q in goals.values()):
@@ -134,7 +128,8 @@ class AlignSkill(Skill):
             if (assembled := self._assembled_goals(M, direction, in_hand, goals)) is None:
                 continue
             assemblable = assemblable or (M, roll, targets, goals)
-            why = self._clash(M, direction, goals, self.params.gap_m) or self._clash(M, direction, assembled, 0.0)
+            why = clash_at(ctx, M, direction, goals, self.params.gap_m, self.params.clearance_m) or \
+                clash_at(ctx, M, direction, assembled, 0.0, self.params.clearance_m)
             if why is None:
                 return M, roll, targets, goals
             clashes[why] = clashes.get(why, 0) + 1
@@ -145,17 +140,6 @@ class AlignSkill(Skill):
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
                     "WARN")
         return assemblable or reachable
-
-    def _clash(self, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float) -> str | None:
-        """What meets with the arms at `goals`, the pieces `gap` from assembled (None: all clear)."""
-        ctx = self.ctx
-        shape, parts = ctx.task.imaginary_points, ctx.task.parts
-        pieces = piece_targets(M, direction, gap, ctx.arms)
-        held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
-                for arm, X in pieces.items()}
-        segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
-        tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
-        return clash(segments, tcps, held, self.params.clearance_m)
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:

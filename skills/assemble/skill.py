@@ -42,6 +42,8 @@ class AssembleParams(SkillParams):
     replan_s: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
     lead_s: Annotated[float, Field(gt=0.0, le=0.5)] = 0.03
     settle_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.3
+    # A fraction of the acceleration and jerk limits: the pieces are held in friction grasps (align's carry_accel).
+    accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15
 
     @model_validator(mode="after")
     def _final_slower(self) -> "AssembleParams":
@@ -106,7 +108,7 @@ class AssembleSkill(Skill):
         reason = yield from stream_tcp(
             ctx, ctx.arms, lambda elapsed_s: {arm: interpolated(start[arm], final[arm], along(elapsed_s))
                                               for arm in ctx.arms},
-            p.replan_s, [Reaction(contact)], [Reaction(reached), Reaction(overdue)], unreachable)
+            p.replan_s, [Reaction(contact)], [Reaction(reached), Reaction(overdue)], unreachable, accel=p.accel)
         moved = {arm: float((ctx.tcp_pose(arm)[:3, 3] - start[arm][:3, 3]) @ sense.motion[arm]) for arm in ctx.arms}
         reason += "; moved " + ", ".join(f"{arm} {m * 100:.1f}/{distance[arm] * 100:.1f} cm" for arm, m in moved.items())
         ctx.log(f"assemble: {reason}")

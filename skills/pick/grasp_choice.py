@@ -1,12 +1,14 @@
 """Which grasp each empty hand tries next: the next untried candidate of the plan that the arm reaches
-(hover, pre-grasp and grasp poses within the joint limits) and that leaves room once the pieces are
-assembled, for the other hands and for the other pieces."""
+(hover, pre-grasp and grasp poses within the joint limits), from which both arms can reach an alignment
+pose and the assembled pose (skills/align/reach.py), and that leaves room once the pieces are assembled,
+for the other hands and for the other pieces."""
 from __future__ import annotations
 
 from dataclasses import replace
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
+from skills.align.reach import CLEAR, MEETS, UNREACHABLE, alignment_fit
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
 from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
@@ -20,8 +22,11 @@ Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
 def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan: AssemblyPlan,
                   held: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> Choice | str:
     """For each active arm, the next untried candidate with IK solutions for its hover, pre-grasp and
-    grasp poses, such that all hands (these and the `held` ones: arm -> TCP pose) clear each other once
-    assembled; if no such set exists, the next reachable candidate of each arm. Marks the candidates
+    grasp poses, such that both arms reach an alignment pose with these grasps with nothing meeting there
+    (the first `params.alignment_checks` sets only: each check is an IK search) and all hands (these and
+    the `held` ones: arm -> TCP pose) clear each other once assembled; failing that, the best such set:
+    by how well it aligns (clear, reached with something meeting, not reached), then by whether the hands
+    clear once assembled. Marks the candidates
     tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none left. `poses`: where the
     pieces' model frames lie (empty: every grasp counts as clearing)."""
     tried = {arm: ctx.task.tried_grasps.setdefault(arm, []) for arm in active}
@@ -35,31 +40,60 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             reach[(arm, k)] = reach_grasp(ctx, params, arm, options[arm][k][1])
         return reach[(arm, k)]
 
-    def pick(arms: list[str], partners: dict[str, np.ndarray], must_clear: bool) -> dict | None:
+    fits: dict[bytes, int] = {}  # hands (their TCP poses' bytes) -> how well they align (skills/align/reach.py)
+
+    def fit(hands: dict[str, np.ndarray]) -> int:
+        key = b"".join(hands[arm].tobytes() for arm in sorted(hands))
+        if key not in fits:
+            if len(fits) >= params.alignment_checks:
+                return UNREACHABLE
+            fits[key] = alignment(ctx, params, plan, hands, poses)
+        return fits[key]
+
+    def pick(arms: list[str], partners: dict[str, np.ndarray], must_clear: bool, least_fit: int) -> dict | None:
         if not arms:
-            return {}
+            return {} if least_fit == UNREACHABLE or fit(partners) >= least_fit else None
         arm, rest = arms[0], arms[1:]
         for k, (_, grasp) in enumerate(options[arm]):
             if must_clear and not clears(ctx, arm, grasp, partners, poses):
                 continue
             if (qs := reachable(arm, k)) is None:
                 continue
-            others = pick(rest, {**partners, arm: grasp.X_WG}, must_clear)
+            others = pick(rest, {**partners, arm: grasp.X_WG}, must_clear, least_fit)
             if others is not None:
                 return {arm: (k, grasp, *qs), **others}
         return None
 
-    found = pick(list(active), dict(held), True) or pick(list(active), dict(held), False)
+    found = next(filter(None, (pick(list(active), dict(held), clear, least_fit)
+                               for least_fit in (CLEAR, MEETS, UNREACHABLE) for clear in (True, False))), None)
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
         chosen_k = found[arm][0] if found else None
         for index in dict.fromkeys(i for i, _ in options[arm]):
             ks = [k for k, (i, _) in enumerate(options[arm]) if i == index]
             if chosen_k in ks or all(reach.get((arm, k), 0) is None for k in ks):
                 tried[arm].append(index)
+    if fits:
+        counts = [sum(f == k for f in fits.values()) for k in (CLEAR, MEETS)]
+        ctx.log(f"pick: of {len(fits)} grasp sets checked, {counts[0]} reach an alignment pose with all clear, "
+                f"{counts[1]} with something meeting", "INFO" if counts[0] else "WARN")
     if found is None:
         empty = [arm for arm in active if not any(reachable(arm, k) for k in range(len(options[arm])))]
         return f"{', '.join(empty) or active[0]}: no reachable grasp candidate left"
     return {arm: (grasp, *qs) for arm, (_, grasp, *qs) in found.items()}
+
+
+def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: dict[str, np.ndarray],
+              poses: dict[str, np.ndarray]) -> int:
+    """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
+    `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; CLEAR where a
+    pose is unknown)."""
+    parts = ctx.task.parts
+    if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
+        return CLEAR
+    in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
+    direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+    return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
+                         params.alignment_clearance_m)
 
 
 def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],

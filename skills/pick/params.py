@@ -16,10 +16,16 @@ class PickParams(SkillParams):
     min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
     max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
     settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
-    settle_checks: Annotated[int, Field(ge=0, le=10)] = 4
+    settle_checks: Annotated[int, Field(ge=0, le=20)] = 8
     hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # free space; slow only on the approach
     approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
     lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
     lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
+    # The grasps are chosen so that both arms reach an alignment pose `alignment_gap_m` apart (align's gap_m)
+    # and assembled, clear of each other and of the other piece by `alignment_clearance_m` (align's
+    # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each).
+    alignment_gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    alignment_clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005
+    alignment_checks: Annotated[int, Field(ge=0, le=200)] = 6
     replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more

@@ -86,6 +86,7 @@ class PickSkill(Skill):
             before = yield from self._settled_observation(on_table)  # a held piece may be out of view
             self._forget_stale_plan(before, active)
             plan = self._plan(before)
+            plan = self._follow_moved_pieces(plan, before, active)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
         chosen = choose_grasps(ctx, p, active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped}, self.piece_poses())
@@ -161,6 +162,42 @@ class PickSkill(Skill):
         if moved > self.params.replan_moved_m:
             self.ctx.log(f"pick: a piece moved {moved * 1000:.0f} mm since the plan; planning again")
             task.forget_plan()
+
+    def _follow_moved_pieces(self, plan: AssemblyPlan, now: Observation, active: list[str]) -> AssemblyPlan:
+        """While an arm holds its piece, a piece still on the table that moved since the plan (a failed
+        grasp nudged or toppled it) gets new grasp candidates where it lies now, all untried again; the
+        plan's direction and alignment, and its view of the held piece, stay (align registers the held
+        piece from it). The planner makes them (`Policy.regrasp`), or, where it cannot, the old ones
+        move with the piece's measured motion."""
+        task, ctx = self.ctx.task, self.ctx
+        if len(active) == len(ctx.arms):
+            return plan
+        for arm in active:
+            part = task.parts[arm]
+            moved = displacement(task.plan_observation, now, part)
+            if moved <= self.params.replan_moved_m:
+                continue
+            before = task.plan_observation.poses.get(part)
+            task.table_registration.pop(part, None)
+            poses = self.piece_poses(now)
+            candidates = self.planner().regrasp(replace(now, poses=poses), plan, arm, part, ctx.rng)
+            if candidates is None and before is not None and part in poses:
+                motion = poses[part] @ inverse(before)
+                candidates = [replace(g, X_WG=motion @ g.X_WG, contact_point=motion[:3, :3] @ g.contact_point
+                                      + motion[:3, 3]) for g in plan.candidates.get(arm) or [plan.grasps[arm]]]
+            if not candidates:
+                continue
+            ctx.log(f"pick: {part!r} moved {moved * 1000:.0f} mm since the plan; {len(candidates)} new grasp "
+                    f"candidates for {arm}")
+            plan = replace(plan, grasps={**plan.grasps, arm: candidates[0]},
+                           candidates={**plan.candidates, arm: candidates})
+            task.plan_observation = replace(task.plan_observation,
+                                            parts={**task.plan_observation.parts, part: now.parts[part]},
+                                            poses={**task.plan_observation.poses, **({part: poses[part]} if part in poses else {})})
+            task.tried_grasps[arm] = []
+            log_grasps(ctx, f"/world/plan/grasp_candidates/{arm}", candidates, (240, 200, 60))
+        task.plan = plan
+        return plan
 
     def _settled_observation(self, only: list[str] | None = None) -> Generator[None, None, Observation]:
         """An observation (of the pieces `only`, default all) once they have come to rest (they settle

@@ -426,6 +426,15 @@ class HeuristicPolicy(Policy):
         return out
 
     # -- the plan ------------------------------------------------------------------------------------
+    def regrasp(self, obs: Observation, plan: AssemblyPlan, arm: str, part: str,
+                rng: np.random.Generator) -> list[GraspPose]:
+        """Candidates on `part`'s cloud as seen now, registered where `obs.poses` places both parts."""
+        names = tuple(plan.grasps[a].part for a in plan.grasps)
+        registered = self._registered(obs, names, plan.disassembly_dir, plan.alignment) if len(names) == 2 else {}
+        here = registered.get(part)
+        obstacles = obs.parts[part].points if here is None else np.concatenate([obs.parts[part].points, here.points])
+        return self.grasp_candidates(part, obs.parts[part], rng, obstacles, here)
+
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
         if len(obs.parts) < 2:
             raise PlanningError(f"need two observed parts, got {sorted(obs.parts)}")

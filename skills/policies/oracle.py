@@ -38,7 +38,7 @@ class OracleParams(BaseModel):
     table_clearance_m: float = Field(0.004, ge=0.0)
     min_behind: float = Field(0.0, ge=-1.0, le=1.0, description="least cosine between the approach at the "
                               "alignment pose and the piece's assembly motion")
-    seam_margin_m: float = Field(-0.005, ge=-0.05, le=0.05, description="how far the hand may reach past the "
+    seam_margin_m: float = Field(-0.015, ge=-0.05, le=0.05, description="how far the hand may reach past the "
                                  "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
     min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
@@ -106,6 +106,16 @@ class OraclePolicy(Policy):
         return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
                             disassembly_dir=d_world, alignment=alignment,
                             candidates=candidates, source=self.name)
+
+    def regrasp(self, obs: Observation, plan: AssemblyPlan, arm: str, part: str,
+                rng: np.random.Generator) -> list[GraspPose]:
+        """The candidates `plan` would have had for `part` at its true pose now."""
+        names = (self.asset.pieces[0].name, self.asset.pieces[1].name)
+        other = names[1] if part == names[0] else names[0]
+        sign = 1.0 if part == names[0] else -1.0
+        surface = sample_surface(self.asset.piece(other).mesh(), 3000, rng)[0]
+        return self.grasp_candidates(arm, part, self.truth.object_poses()[part], plan.alignment,
+                                     sign * plan.disassembly_dir, surface, rng)
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
                          motion: np.ndarray, other: np.ndarray, rng: np.random.Generator,

@@ -1,0 +1,74 @@
+"""Which alignment poses the arms reach: the planned one, turned about the disassembly direction (which
+keeps the seams facing along the line between the robots) and moved, in the order `align` tries them; and
+whether a set of grasps can reach any of them before the first motion (`pick` asks, so that a piece is not
+picked up with a grasp from which no alignment pose can be reached)."""
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from skills.align.targets import gripper_targets, piece_targets
+from skills.arm_clearance import chain_segments, clash
+from skills.context import SkillContext
+from skills.geometry import translated, turned_about
+from skills.motion import solve_ik_within_limits
+
+ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
+            (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
+PICK_SHIFTS = 2  # `pick` checks the first shifts only: an IK search over all 96 poses per grasp set is slow
+
+
+def alignment_poses(planned: np.ndarray, direction: np.ndarray, shifts=SHIFTS_M) -> Iterator[tuple[np.ndarray, float]]:
+    """(M, roll in deg): the planned alignment pose turned about `direction` by each of `ROLLS_DEG`, at
+    each of `shifts` in turn."""
+    for offset in shifts:
+        for roll in ROLLS_DEG:
+            yield translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset)), roll
+
+
+def goals_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray],
+             seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray] | None:
+    """Joint goals that put the held pieces (X_G_P per arm) `gap` from assembled at M, or None if an arm
+    cannot reach its pose."""
+    targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
+    goals = {arm: solve_ik_within_limits(ctx, arm, X, None if seeds is None else seeds[arm])
+             for arm, X in targets.items()}
+    return goals if all(q is not None for q in goals.values()) else None
+
+
+def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float,
+             clearance: float) -> str | None:
+    """What meets with the arms at `goals`, the pieces `gap` from assembled at M (skills/arm_clearance.py;
+    None: all clear by `clearance`)."""
+    shape, parts = ctx.task.imaginary_points, ctx.task.parts
+    pieces = piece_targets(M, direction, gap, ctx.arms)
+    held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
+            for arm, X in pieces.items()}
+    segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
+    tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
+    return clash(segments, tcps, held, clearance)
+
+
+CLEAR, MEETS, UNREACHABLE = 2, 1, 0  # how well a set of grasps aligns (`alignment_fit`)
+
+
+def alignment_fit(ctx: SkillContext, planned: np.ndarray, direction: np.ndarray, gap: float,
+                  in_hand: dict[str, np.ndarray], clearance: float) -> int:
+    """How well the pieces, held as `in_hand` says, can be aligned at some alignment pose (of the first
+    `PICK_SHIFTS` shifts): CLEAR if both arms reach the pieces' poses at the gap and assembled with
+    nothing meeting there (`clash_at`), MEETS if they reach both but something meets, else UNREACHABLE."""
+    fit = UNREACHABLE
+    for M, _ in alignment_poses(planned, direction, SHIFTS_M[:PICK_SHIFTS]):
+        at_gap = goals_at(ctx, M, direction, gap, in_hand)
+        if at_gap is None:
+            continue
+        assembled = goals_at(ctx, M, direction, 0.0, in_hand, at_gap)
+        if assembled is None:
+            continue
+        if clash_at(ctx, M, direction, at_gap, gap, clearance) is None and \
+                clash_at(ctx, M, direction, assembled, 0.0, clearance) is None:
+            return CLEAR
+        fit = MEETS
+    return fit
