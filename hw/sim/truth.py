@@ -43,14 +43,27 @@ class SimTruth(GroundTruth):
         return self._by_key[body].EvalPoseInWorld(self._ctx).GetAsMatrix4()
 
     def contacts(self) -> list[Contact]:
-        """One entry per touching body pair, with the magnitude of the net force between them."""
-        results = self._plant.get_contact_results_output_port().Eval(self._ctx)
+        """One entry per touching body pair, with the magnitude of the net force between them (point
+        contacts and the compliant pads' hydroelastic patches alike)."""
+        plant = self._plant
+        results = plant.get_contact_results_output_port().Eval(self._ctx)
         net: dict[tuple[str, str], np.ndarray] = {}
+
+        def add(body_a: Body, body_b: Body, force_on_b: np.ndarray) -> None:
+            a, b = body_key(plant, body_a, self._arms), body_key(plant, body_b, self._arms)
+            key = (a, b) if a <= b else (b, a)
+            net[key] = net.get(key, np.zeros(3)) + (force_on_b if a <= b else -force_on_b)
+
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            a = body_key(self._plant, self._plant.get_body(info.bodyA_index()), self._arms)
-            b = body_key(self._plant, self._plant.get_body(info.bodyB_index()), self._arms)
-            force = info.contact_force() if a <= b else -info.contact_force()
-            key = (a, b) if a <= b else (b, a)
-            net[key] = net.get(key, np.zeros(3)) + force
+            add(plant.get_body(info.bodyA_index()), plant.get_body(info.bodyB_index()), info.contact_force())
+        if results.num_hydroelastic_contacts():
+            inspector = plant.get_geometry_query_input_port().Eval(self._ctx).inspector()
+            for i in range(results.num_hydroelastic_contacts()):
+                info = results.hydroelastic_contact_info(i)
+                surface = info.contact_surface()
+                body_m = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_M()))
+                body_n = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_N()))
+                # F_Ac_W acts on the body of geometry M; the pair's force on the other body is its negative
+                add(body_n, body_m, np.asarray(info.F_Ac_W().translational()))
         return [Contact(a, b, float(np.linalg.norm(f))) for (a, b), f in net.items()]
