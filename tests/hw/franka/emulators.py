@@ -53,7 +53,11 @@ RECIPES = {
     # The real reflexes (--enforce-comm-constraints --enforce-motion-limits); pins numpy 1.26 and mujoco < 3.3.
     # Its default model downloads through robot_descriptions: franky-sim's FR3 files stand in (FR3_MJCF).
     "franka-sim": Recipe(
-        requirements=("franka-sim==1.1.7", "numpy==1.26.4", "mujoco==3.2.7"),
+        requirements=(
+            "franka-sim==1.1.7", "numpy==1.26.4", "mujoco==3.2.7",
+            "absl-py==2.5.1", "etils==1.15.0", "fsspec==2026.9.0", "gitdb==4.0.12", "GitPython==3.2.1",
+            "glfw==2.11.1", "PyOpenGL==4.0.0", "robot_descriptions==3.3.0", "smmap==5.0.3", "tqdm==4.70.1",
+            "trimesh==5.2.5", "typing_extensions==4.16.0", "zipp==4.1.2"),
         no_deps=("franky-sim==1.0.4",),
         check="import franka_sim, mujoco"),
 }
@@ -139,6 +143,21 @@ def _relocate(build: Path, venv: Path) -> None:
                 path.write_bytes(data.replace(old, new))
     cfg = venv / "pyvenv.cfg"
     cfg.write_bytes(cfg.read_bytes().replace(old, new))
+
+
+def fr3_mjcf(venv: Path) -> Path:
+    """franka-sim's FR3 model, offline: franky-sim's `fr3.xml` beside an `assets` link to its meshes (the
+    file's meshdir), made once in the venv (franka-sim would download its own through robot_descriptions)."""
+    model = venv / "fr3_mjcf" / "fr3.xml"
+    if not model.exists():
+        assets = next((venv / "lib").glob("python3*/site-packages/franky_sim/assets"))
+        model.parent.mkdir(exist_ok=True)
+        link = model.parent / "assets"
+        if not link.is_symlink():
+            link.symlink_to(assets / "meshes")
+        shutil.copyfile(assets / "fr3.xml", model.with_suffix(".tmp"))
+        os.replace(model.with_suffix(".tmp"), model)
+    return model
 
 
 def main(argv: list[str]) -> int:

@@ -16,12 +16,14 @@ import sys
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--host", required=True, help="a loopback address of its own (the FCI ports are fixed)")
+    parser.add_argument("--no-comm-constraints", action="store_true",
+                        help="do not abort on lost cycles (an arm the test does not stall, on a loaded machine)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
     from franka_sim import FrankaSimServer
 
-    server = FrankaSimServer(host=args.host, enforce_comm_constraints=True, enforce_motion_limits=True)
+    server = FrankaSimServer(host=args.host, enforce_comm_constraints=not args.no_comm_constraints, enforce_motion_limits=True)
     steps = server.physics_sim.start
 
     def start_stepping(*a, **kw):  # called once the model is built and the FCI's accept loop runs
