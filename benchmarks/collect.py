@@ -66,7 +66,8 @@ def main() -> None:
               for seed in sorted(set().union(*outcomes.values()))
               if len({o.get(seed) for o in outcomes.values()}) > 1}
     print(json.dumps({
-        "episodes_per_hour": round(local.episodes_per_hour, 1), "positives_per_hour": round(local.positives_per_hour, 1),
+        "episodes_per_hour": round(local.episodes_per_hour, 1),
+        "positives_per_hour": round(local.positives_per_hour, 1),
         "ray_speedup": round(on_ray[2].episodes_per_hour / on_ray[1].episodes_per_hour, 2),
         "local": {"workers": args.workers, **_figures(local)},
         "ray_1_worker": _figures(on_ray[1]), "ray_2_workers": _figures(on_ray[2]),

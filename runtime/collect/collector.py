@@ -6,6 +6,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from runtime.collect.folder import CollectionFolder, collection_identity
 from runtime.collect.specs import collection_specs
 from runtime.collect.worker import CollectJob, collect_one
@@ -45,8 +47,9 @@ def collect(config: Path, overrides: list[str], episodes: int, out: Path, worker
 
     overrides = [*overrides, *COLLECT_OVERRIDES]
     config = Path(config).resolve()
-    base = load_config(config, overrides)
-    identity = collection_identity(base.model_dump(mode="json"), overrides, str(config), instances_per_category)
+    load_config(config, overrides)  # a bad config is an error before anything starts
+    document = yaml.safe_load(config.read_text())
+    identity = collection_identity(document, overrides, str(config), instances_per_category)
     with CollectionFolder(out) as folder:
         for what in folder.open(identity):
             print(f"collect: removed {what} (left by a collector that was stopped)")
@@ -56,6 +59,7 @@ def collect(config: Path, overrides: list[str], episodes: int, out: Path, worker
         version = code_version()
         jobs = [CollectJob(str(config), tuple(overrides), s, identity["digest"], version) for s in todo]
         finished = recorded = positives = 0
+        held, held_positives = folder.counts()
         t0 = time.perf_counter()
         with tqdm(total=episodes, initial=episodes - len(todo), desc="collect", unit="ep", disable=not progress) as bar:
             for outcome in run_unordered(collect_one, jobs, workers, ray_address):
@@ -64,7 +68,8 @@ def collect(config: Path, overrides: list[str], episodes: int, out: Path, worker
                 recorded += outcome.record is not None
                 positives += bool(outcome.record is not None and outcome.record.success)
                 rate = finished / (time.perf_counter() - t0) * 3600
-                bar.set_postfix_str(f"{recorded} recorded, {positives} positive, {rate:.0f} ep/h")
+                bar.set_postfix_str(f"{held + recorded} records, {held_positives + positives} positive, "
+                                    f"{rate:.0f} ep/h")
                 bar.update()
         total, total_positives = folder.counts()
     return CollectStats(finished, recorded, positives, finished - recorded, time.perf_counter() - t0,

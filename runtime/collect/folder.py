@@ -1,12 +1,15 @@
 """A collection folder: the episode records (models/data/episodes.py: `index.jsonl`, `episodes/`),
 `attempts.jsonl` (one line per finished seed, recorded or not, so a rerun skips it) and
-`collection.json` (what was collected: the config as resolved, without the per-episode fields, the
-instance pool and the label; its digest says whether two folders hold episodes of the same collection,
-so that a seed names one episode across them).
+`collection.json` (what was collected: the config file's settings and the overrides, without the
+per-episode fields and the recording, the instance pool and the label; its digest says whether two
+folders hold episodes of the same collection, so that a seed names one episode across them). The digest
+is of what the user asked for, not of the resolved config: a code change that adds a setting with its
+default does not orphan a collection (each record names the code version it was collected with).
 
 One collector writes here at a time (an flock on `.lock`, which a killed process lets go of). A record
-is committed by its index line, then its attempt line; a seed counts as done if either names it, so a kill between the two loses nothing and repeats
-nothing. Opening a folder undoes a kill mid-write (EpisodeStore.repair, a torn attempt line)."""
+is committed by its index line, then its attempt line; a seed counts as done if either names it, so a
+kill between the two loses nothing and repeats nothing. Opening a folder undoes a kill mid-write
+(EpisodeStore.repair, a torn attempt line)."""
 from __future__ import annotations
 
 import fcntl
@@ -26,15 +29,17 @@ class CollectionMismatch(ValueError):
     """A folder that holds another collection (other config or settings) than the one asked for."""
 
 
-def collection_identity(config: dict, overrides: list[str], config_path: str, instances_per_category: int) -> dict:
-    """`config`: the resolved config (model_dump(mode="json")) without the per-episode overrides."""
-    base = {k: v for k, v in config.items() if k not in ("seed", "recording")}
-    base["scene"] = {k: v for k, v in config["scene"].items() if k not in ("object", "placement_seed")}
+def collection_identity(document: dict, overrides: list[str], config_path: str, instances_per_category: int) -> dict:
+    """`document`: the config file as parsed YAML; `overrides`: the command line's."""
+    settings = {k: v for k, v in document.items() if k not in ("seed", "recording")}
+    scene = document.get("scene") or {}
+    settings["scene"] = {k: v for k, v in scene.items() if k not in ("object", "placement_seed")}
     what = {"split": "train", "instances_per_category": instances_per_category,
-            "label": {"dp_fraction": COLLECT_DP_FRACTION, "dq_deg": COLLECT_DQ_DEG}, "config": base}
+            "label": {"dp_fraction": COLLECT_DP_FRACTION, "dq_deg": COLLECT_DQ_DEG}, "config": settings,
+            "overrides": [o for o in overrides if not o.startswith("recording.")]}
     digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
     return {"format": COLLECTION_FORMAT, "version": COLLECTION_VERSION, "digest": digest,
-            "config_path": config_path, "overrides": list(overrides), **what}
+            "config_path": config_path, **what}
 
 
 def _append_line(path: Path, entry: dict) -> None:
