@@ -30,7 +30,8 @@ from perception.observation import Observation
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, translated
 from skills.hand import pregrasp_width
-from skills.motion import close_grippers, move_grippers, move_joints, move_until_blocked, solve_ik_within_limits
+from skills.motion import (blocked, close_grippers, move_grippers, move_until, move_until_blocked,
+                           solve_ik_within_limits)
 from skills.observation import displacement, observe_parts
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import choose_grasps
@@ -99,10 +100,11 @@ class PickSkill(Skill):
         widths = {arm: pregrasp_width((seen.parts[c[0].part].points - c[0].X_WG[:3, 3]) @ c[0].X_WG[:3, :3])
                   for arm, c in chosen.items()}
         yield from move_grippers(ctx, {arm: (widths[arm], None) for arm in active})
-        if not (yield from move_joints(ctx, {arm: c[3] for arm, c in chosen.items()}, p.speed)):
-            return Result.fail("hover joint goal outside the joint range")
-        if not (yield from move_joints(ctx, {arm: c[1] for arm, c in chosen.items()}, p.speed)):
-            return Result.fail("pre-grasp joint goal outside the joint range")
+        for via, name in ((3, "hover"), (1, "pre-grasp")):  # held back on the way (a hand on a piece): back off
+            why = yield from move_until(ctx, {arm: c[via] for arm, c in chosen.items()}, p.speed, [blocked(ctx, active)])
+            if why:
+                yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in active}, p.speed)
+                return Result.fail(f"on the way to the {name} pose: {why}")
         if not (yield from move_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
             ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
         failures: dict[str, str | None] = {arm: None for arm in active}

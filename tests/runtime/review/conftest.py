@@ -16,7 +16,7 @@ MOVE_YAML = ROOT / "configs" / "move.yaml"
 ROBOT_YAML = ROOT / "robot.yaml"
 # A finger-gap check no grasp passes (the fingers cannot stay 80 mm apart on a piece): pick fails whatever
 # the grasps; for the align failure its failure leads on to align, which then has no pieces to carry.
-NO_GRASP_PASSES = ["seed=2", "task.states.pick.params.min_finger_gap_m=0.08"]
+NO_GRASP_PASSES = ["seed=0", "task.states.pick.params.min_finger_gap_m=0.08"]
 PICK_FAILURE = [*NO_GRASP_PASSES, "task.states.pick.retries=1"]
 ALIGN_FAILURE = [*NO_GRASP_PASSES, "task.states.pick.retries=0", "task.states.pick.transitions.failed=align"]
 
