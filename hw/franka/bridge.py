@@ -200,18 +200,19 @@ class Pacer(Protocol):
 
 def run(bridges: Sequence[ArmBridge], pace: Pacer, stop: threading.Event,
         between: Callable[[], None] = lambda: None) -> None:
-    """The bridges' control loop until `stop`: step every arm, run `between` (the twin steps its plant),
-    then until the next tick is due apply set points as they arrive. The bridges share one wake event."""
+    """The bridges' control loop until `stop`: step every arm, apply set points as they arrive until the
+    next tick is due, then run `between` (the twin renders and steps its plant there, with the set points
+    just applied, so that the bridge is idle, and a set point is applied at once, while the runtime
+    answers a state). The bridges share one wake event."""
     wake = bridges[0].wake if bridges else threading.Event()
     assert all(b.wake is wake for b in bridges), "the bridges of one loop share one wake event"
     while not stop.is_set():
         pace.advance()
         for bridge in bridges:
             bridge.step()
-        between()
         while (left := pace.remaining()) > 0 and not stop.is_set():
             if wake.wait(left):
                 wake.clear()
                 for bridge in bridges:
                     bridge.apply_arrivals()
-
+        between()

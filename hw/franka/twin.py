@@ -50,8 +50,8 @@ class TwinRig:
         return on_query
 
     def between_ticks(self) -> None:
-        """After a tick: render the frames asked for, step the plant one period (the loop then keeps the
-        period, applying set points as they come: the plant takes them at its next step)."""
+        """At the end of a period (after the set points that came during it were applied): render the
+        frames asked for, step the plant one period; the next tick reads it."""
         while True:
             try:
                 camera, done = self._renders.get_nowait()

@@ -116,7 +116,7 @@ def ensure(name: str, say=lambda line: None) -> Path:
                 if done.returncode != 0:
                     if not _index_reachable(pip, scratch):
                         raise IndexUnreachable(f"the package index is unreachable: cannot install {name} "
-                                               f"({' '.join(recipe.requirements)})")
+                                               f"({recipe.requirements[0]} and its pinned dependencies)")
                     raise BuildFailed(f"installing {name} failed:\n{log.read_text()[-4000:]}")
             if recipe.check:
                 done = subprocess.run([str(python(build)), "-c", recipe.check], capture_output=True, text=True)

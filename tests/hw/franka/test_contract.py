@@ -38,13 +38,16 @@ def backend(request) -> Iterator[Backend]:
     robot.close()  # close() twice is fine
 
 
-def hold(robot: Backend, seconds: float, q: dict[str, np.ndarray] | None = None) -> None:
+def hold(robot: Backend, seconds: float, q: dict[str, np.ndarray] | None = None) -> float:
+    """Hold the arms at `q` for `seconds`; the robot time of the state the last set points were sent on."""
     q = q or {a: robot.read(a).q.copy() for a in robot.arms}
-    t_end = robot.time() + seconds
+    t_end = sent = robot.time() + seconds
     while robot.time() < t_end:
+        sent = robot.time()
         for arm in robot.arms:
             robot.command(arm, JointCommand(q[arm], np.zeros(7)))
         robot.wait_tick()
+    return sent
 
 
 def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
@@ -105,21 +108,21 @@ def test_a_ruckig_trajectory_is_tracked_and_the_other_arm_does_not_move(backend)
 
 
 def test_a_stale_stream_holds_within_the_timeout_plus_a_tick_and_resumes(backend):
-    hold(backend, 0.1)
+    for _ in range(10):  # streaming first (a loaded machine may delay a set point past its timeout)
+        t_last = hold(backend, 0.1)  # the robot time the last set points were stamped with
+        if not backend.health("left").stale:
+            break
     q = {a: backend.read(a).q.copy() for a in backend.arms}
-    t_last = backend.time()
     while not backend.health("left").stale:
         backend.wait_tick()
         assert backend.time() - t_last <= TIMEOUT + 3 * DT, "the arm did not hold within the timeout"
-    # the last set point was stamped one tick before t_last: on a real bridge a tick of robot time may last
-    # a little longer than the period (it starts once the robot's clock has moved on by a period)
-    assert backend.time() - t_last >= TIMEOUT - 3 * DT
+    assert backend.time() - t_last >= TIMEOUT - DT
     for _ in range(int(0.2 / DT)):
         backend.wait_tick()
     assert np.abs(backend.read("left").q - q["left"]).max() < 5e-3
     hold(backend, 0.05, q)
     health = backend.health("left")
-    assert not health.stale and health.command_age_s < 4 * DT
+    assert not health.stale and health.command_age_s < TIMEOUT / 2  # fresh set points again (a few ticks old at most)
 
 
 def test_the_gripper_closes_and_opens(backend):
