@@ -1,9 +1,9 @@
 """Collection throughput on this machine: full episodes of robot.yaml's task (recording off), the same
 seeds three times: local processes (`--workers`, default 2), then one private loopback Ray instance
 (2 CPUs) with 1 and with 2 tasks at a time. Prints one JSON object: {"episodes_per_hour",
-"positives_per_hour" (local path), "ray_speedup" (2 Ray workers against 1), "same_records_on_all_paths",
-...conditions}. With few episodes positives_per_hour is coarse (the heuristic assembles ~1 in 13).
-Object assets are built before the clock starts. Usage:
+"positives_per_hour" (local path), "ray_speedup" (2 Ray workers against 1), "same_records_on_all_paths"
+(meaningful only with "code_unchanged_during_run"), ...conditions}. With few episodes positives_per_hour
+is coarse (the heuristic assembles ~1 in 13). Object assets are built before the clock starts. Usage:
   python benchmarks/collect.py [--episodes 4] [--workers 2] [--seed-start 1000] [--set PATH=VALUE ...]"""
 from __future__ import annotations
 
@@ -25,6 +25,15 @@ INSTANCES = 10
 def _figures(s: CollectStats) -> dict:
     return {"episodes": s.episodes, "recorded": s.recorded, "positives": s.positives, "wall_s": round(s.wall_s, 1),
             "episodes_per_hour": round(s.episodes_per_hour, 1), "positives_per_hour": round(s.positives_per_hour, 1)}
+
+
+def _code_digest() -> str:
+    """Of every source file the episodes run: a working tree shared with others can change under a run."""
+    h = hashlib.sha256()
+    for package in ("runtime", "skills", "perception", "models", "hw", "objects", "transport"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            h.update(path.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _outcomes(folder: Path) -> dict[int, str]:
@@ -52,6 +61,7 @@ def main() -> None:
 
     for spec in collection_specs(range(args.seed_start, args.seed_start + args.episodes), INSTANCES):
         load_asset(ObjectSpec(category=spec.category, instance=spec.instance))
+    code_before = _code_digest()
     run = {"config": str(ROOT / "robot.yaml"), "overrides": args.overrides, "episodes": args.episodes,
            "seed_start": args.seed_start, "instances_per_category": INSTANCES, "progress": False}
     with tempfile.TemporaryDirectory() as out:
@@ -72,6 +82,7 @@ def main() -> None:
         "local": {"workers": args.workers, **_figures(local)},
         "ray_1_worker": _figures(on_ray[1]), "ray_2_workers": _figures(on_ray[2]),
         "same_records_on_all_paths": not differ, "differing_seeds": differ,
+        "code_unchanged_during_run": _code_digest() == code_before,
         "episode_kind": "full episodes (robot.yaml's task, recording off)",
         "load_average_1min": round(os.getloadavg()[0], 2),
         "machine": platform.processor() or platform.machine(), "cores": os.cpu_count()}))
