@@ -91,9 +91,10 @@ def test_a_killed_runtime_makes_the_bridge_hold(twin, tmp_path):
         try:
             assert runtime.stdout.readline().strip() == b"streaming"
             time.sleep(1.0)
-            moving = [r for _, r in reports[-100:]]
+            recent = time.monotonic() - 0.4  # (a bridge publishes a tick's state, and again as each set point lands)
+            moving = [r for t, r in reports if t > recent]
             # streaming (a loaded machine may let a few set points expire) and moving
-            assert sum(r.stale for r in moving) < 50 and max(abs(r.dq[0]) for r in moving) > 0.05
+            assert sum(r.stale for r in moving) < len(moving) / 2 and max(abs(r.dq[0]) for r in moving) > 0.05
             runtime.send_signal(signal.SIGKILL)
             killed = time.monotonic()
             runtime.wait(10)
