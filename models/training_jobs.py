@@ -98,7 +98,7 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
     labels = batch.success.cpu().numpy()
     out = {"critic2_bce": float(torch.nn.functional.binary_cross_entropy(critic2, batch.success)),
            "critic2_accuracy": float(((critic2 > 0.5).float() == batch.success).float().mean()),
-           "episodes": float(len(records)), "positives": float(labels.sum()), **losses}
+           **losses}
     for name, scores in (("critic2_auc", critic2), ("critic1_auc", critic1)):
         if (value := auc(scores.cpu().numpy(), labels)) is not None:
             out[name] = value
