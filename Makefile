@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test bench clean checkpoint
+.PHONY: setup run test bench emulators clean checkpoint
 
 setup: $(STAMP)
 
@@ -31,6 +31,9 @@ checkpoint: setup
 	$(BIN)/runtime collect robot.yaml --episodes $(COLLECT) --out $(CKPT)/data/episodes $(COLLECT_ARGS)
 	$(BIN)/runtime train disassembly --data $(CKPT)/data/pairs.npz --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
 	$(BIN)/runtime train affordance --data $(CKPT)/data/episodes --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
+
+emulators: setup   # the FCI emulators' own venvs (.cache/emulators/); the tests build them on first use too
+	$(BIN)/python -m tests.hw.franka.emulators
 
 bench: setup
 	for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b; done

@@ -1,10 +1,11 @@
 """The robot bridge's latency on loopback: prints one JSON object.
 
-round_trip_ms_*: a set point from `FrankaBackend` -> the sim twin bridge (applied at the bridge's next
-tick, so up to one 2 ms period of waiting is part of it) -> the state that reports it applied, back at
-the runtime; measured over a ruckig motion streamed at the control rate. command_age_ms_p99: at the
-bridge, robot time between the stamp of the applied set point and the tick that used it, over every
-tick of a whole episode (`configs/move.yaml` with backend.kind=franka, launch twin) run by the runtime.
+round_trip_ms_*: a set point from `FrankaBackend` -> the sim twin bridge (applied as soon as it arrives;
+the bridge publishes the state again with it applied) -> that state, back at the runtime; measured over
+a sinusoid streamed at the control rate, one set point per tick, sent when the tick's state arrives (as
+the runtime's loop does). command_age_ms_*: at the bridge, robot time between the stamp of the set point
+in force and the start of each tick (the tick's first state; not the re-publications), over every tick
+of a whole episode (`configs/move.yaml` with backend.kind=franka, launch twin) run by the runtime.
 
     PYTHONPATH=. python benchmarks/bridge.py [--ticks 1500]
 """
@@ -75,15 +76,20 @@ def round_trips(ticks: int) -> list[float]:
 def episode_command_ages() -> tuple[list[float], str]:
     cfg = load_config(ROOT / "configs" / "move.yaml", _overrides("twin"))
     spec = BridgeSpec.of(cfg)
-    ages: list[float] = []
+    ages: dict[tuple[str, int], float | None] = {}
+
+    def on_state(sample) -> None:
+        report = ArmReport.decode(sample.payload.to_bytes())
+        ages.setdefault((report.arm, report.tick), report.command_age_s)  # the tick's first state only
+
     with zenoh.open(client_config([spec.endpoint(a) for a in spec.arm_names])) as session:
-        subs = [session.declare_subscriber(BridgeKeys(spec.franka.prefix).state(arm), lambda s: ages.append(
-            ArmReport.decode(s.payload.to_bytes()).command_age_s)) for arm in spec.arm_names]
+        subs = [session.declare_subscriber(BridgeKeys(spec.franka.prefix).state(arm), on_state)
+                for arm in spec.arm_names]
         with tempfile.TemporaryDirectory() as out:
             verdict = run_episode(cfg, Path(out)).verdict
         for sub in subs:
             sub.undeclare()
-    streamed = [a * 1e3 for a in ages if a is not None and a < 0.05]  # the ticks that tracked a set point
+    streamed = [a * 1e3 for a in ages.values() if a is not None and a < 0.05]  # the ticks that tracked a set point
     return streamed, f"{verdict.status}: {verdict.reason}"
 
 
@@ -91,15 +97,17 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--ticks", type=int, default=1500)
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     rtts = round_trips(args.ticks)
     ages, status = episode_command_ages()
     print(json.dumps({
         "round_trip_ms_median": round(statistics.median(rtts), 3),
         "round_trip_ms_p99": round(float(np.percentile(rtts, 99)), 3),
+        "round_trip_ms_p90": round(float(np.percentile(rtts, 90)), 3),
         "command_age_ms_p99": round(float(np.percentile(ages, 99)), 3),
         "command_age_ms_median": round(statistics.median(ages), 3),
         "round_trips": len(rtts), "episode_ticks": len(ages), "episode_status": status,
-        "conditions": {"machine": platform.machine(), "cpus": os.cpu_count(), "load_avg_1m": os.getloadavg()[0],
+        "conditions": {"machine": platform.machine(), "cpus": os.cpu_count(), "load_avg_1m": [round(load_before, 2), round(os.getloadavg()[0], 2)],
                        "python": sys.version.split()[0], "transport": "zenoh peer, tcp/127.0.0.1"},
     }))
 
