@@ -22,6 +22,9 @@ class PickParams(SkillParams):
     approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
     lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
     lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
+    # The hold test after the lift: fingers closing more than `max_slide_m` within `hold_test_s` are a slide.
+    hold_test_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.3
+    max_slide_m: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005
     # The grasps are chosen so that both arms reach an alignment pose `alignment_gap_m` apart (align's gap_m)
     # and assembled, clear of each other and of the other piece by `alignment_clearance_m` (align's
     # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each).

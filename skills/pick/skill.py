@@ -139,6 +139,9 @@ class PickSkill(Skill):
         for arm in active:
             if failures[arm] is None:
                 failures[arm] = self._gap_problem(arm, "lifting")
+        holding = [arm for arm in active if failures[arm] is None]
+        for arm, why in (yield from self._hold_test(holding)).items():
+            failures[arm] = why
         for arm in active:
             if failures[arm] is None:
                 grasped[arm] = chosen[arm][0]
@@ -215,6 +218,19 @@ class PickSkill(Skill):
             if still:
                 break
         return obs
+
+    def _hold_test(self, arms: list[str]) -> Generator[None, None, dict[str, str]]:
+        """After the lift, the piece hangs in the grip for `hold_test_s`: fingers that keep closing are a
+        piece sliding out of a friction grasp (along a taper, or off an edge), so it is put back rather
+        than carried. arm -> why, for the hands that slid."""
+        p = self.params
+        if not arms or p.hold_test_s <= 0.0:
+            return {}
+        before = {arm: self.ctx.state(arm).gripper_width for arm in arms}
+        yield from self.ctx.wait(p.hold_test_s)
+        slid = {arm: before[arm] - self.ctx.state(arm).gripper_width for arm in arms}
+        return {arm: f"{arm}: the piece slid in the grip after the lift (fingers closed {d * 1000:.1f} mm in "
+                     f"{p.hold_test_s:g} s)" for arm, d in slid.items() if d > p.max_slide_m}
 
     def _gap_problem(self, arm: str, when: str) -> str | None:
         """The grasp check: the fingers stopped on something. Each check's gap is recorded
