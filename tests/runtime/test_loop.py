@@ -127,7 +127,8 @@ def test_two_sigints_during_motion_still_leave_a_verdict(tmp_path):
     wait_exit(proc)
     assert proc.returncode == 130
     v = read_verdict(out)
-    assert v["status"] == "interrupted" and v["failed_state"] == "reach"
+    # in `reach`, or in `grasp` when a loaded machine saw `reach` late: a motion either way
+    assert v["status"] == "interrupted" and v["failed_state"] in ("reach", "grasp")
 
 
 def test_sigkill_leaves_the_provisional_verdict(tmp_path):

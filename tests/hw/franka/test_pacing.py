@@ -33,7 +33,8 @@ def test_a_robot_paced_bridge_ticks_once_per_period_of_robot_time():
             time.sleep(left)
     # tick k starts once the robot's clock reached k periods after the first (never early), and there are
     # about as many ticks as periods of robot time (a loaded machine may start some late, not skip them)
-    assert all(t >= robot_times[0] + k * PERIOD - 1e-9 for k, t in enumerate(robot_times))
+    # (the first tick's robot time is read just after the pacer read it: half a period of slack for that)
+    assert all(t >= robot_times[0] + k * PERIOD - PERIOD / 2 for k, t in enumerate(robot_times))
     periods = (robot_times[-1] - robot_times[0]) / PERIOD
     assert 0.5 * periods <= len(robot_times) - 1 <= periods + 1
 
