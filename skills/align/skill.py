@@ -31,7 +31,7 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
-from skills.align.reach import ROLLS_DEG, SHIFTS_M, alignment_poses, clash_at
+from skills.align.reach import ROLLS_DEG, SHIFTS_M, alignment_poses, clash_at, goals_at
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
@@ -105,10 +105,7 @@ class AlignSkill(Skill):
         motions from the table to the alignment pose can sweep one hand through the other piece)."""
         if self.params.standoff_m <= 0.0:
             return None
-        apart = gripper_targets(piece_targets(M, direction, self.params.gap_m + self.params.standoff_m,
-                                              self.ctx.arms), in_hand)
-        via = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in apart.items()}
-        return via if all(q is not None for q in via.values()) else None
+        return goals_at(self.ctx, M, direction, self.params.gap_m + self.params.standoff_m, in_hand, goals)
 
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
@@ -125,7 +122,7 @@ class AlignSkill(Skill):
             if any(q is None for q in goals.values()):
                 continue
             reachable = reachable or (M, roll, targets, goals)
-            if (assembled := self._assembled_goals(M, direction, in_hand, goals)) is None:
+            if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
                 continue
             assemblable = assemblable or (M, roll, targets, goals)
             why = clash_at(ctx, M, direction, goals, self.params.gap_m, self.params.clearance_m) or \
@@ -163,7 +160,7 @@ class AlignSkill(Skill):
             if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
                 break
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
-            if any(q is None for q in goals.values()) or self._assembled_goals(M, direction, again, goals) is None:
+            if any(q is None for q in goals.values()) or goals_at(ctx, M, direction, 0.0, again, goals) is None:
                 found = self._reachable_alignment(planned, direction, again)
                 if found is None:
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
@@ -177,11 +174,3 @@ class AlignSkill(Skill):
 
     def _dropped(self) -> list[str]:
         return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]
-
-    def _assembled_goals(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
-                         goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
-        """Joint goals at the assembled pose (the end of `assemble`'s line), IK seeded from `goals`, or
-        None if an arm cannot reach it."""
-        assembled = gripper_targets(piece_targets(M, direction, 0.0, self.ctx.arms), in_hand)
-        out = {arm: solve_ik_within_limits(self.ctx, arm, X, goals[arm]) for arm, X in assembled.items()}
-        return out if all(q is not None for q in out.values()) else None
