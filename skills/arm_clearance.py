@@ -1,13 +1,14 @@
 """Whether two arms at a pair of joint goals keep clear of each other and of the piece the other arm
 holds: each Panda as capsules along its chain of joint origins (shoulder, upper arm, elbow, forearm,
-wrist; radius `LINK_RADIUS_M`, about the links' own) plus the hand's boxes (skills/hand.py). Cheap enough
-to check every alignment pose `align` considers, where Drake's signed-distance queries on the links'
-meshes are not (they need clean meshes; the Panda's visual-derived hulls have needle triangles)."""
+wrist; radius `LINK_RADIUS_M`, about the links' own) plus the hand's boxes (skills/hand.py), the fingers
+where they hold the piece. Cheap enough to check every alignment pose `align` considers, where Drake's
+signed-distance queries on the links' meshes are not (they need clean meshes; the Panda's visual-derived
+hulls have needle triangles)."""
 from __future__ import annotations
 
 import numpy as np
 
-from skills.hand import hands_collide, points_in_hand
+from skills.hand import FINGER_OPEN_HALF, hands_collide, points_in_hand
 
 ARM_CHAIN = ("panda_link1", "panda_link3", "panda_link4", "panda_link5", "panda_link7", "panda_hand")
 LINK_RADIUS_M = 0.065
@@ -40,24 +41,28 @@ def arms_clash(segments_a: np.ndarray, segments_b: np.ndarray, margin: float) ->
     return bool(point_segment_distances(_sampled(segments_a), segments_b).min() < 2 * LINK_RADIUS_M + margin)
 
 
-def arm_touches(points: np.ndarray, segments: np.ndarray, tcp: np.ndarray, margin: float) -> bool:
-    """Whether any point (world) lies within `margin` of the arm's capsules or its open hand at `tcp`."""
+def arm_touches(points: np.ndarray, segments: np.ndarray, tcp: np.ndarray, margin: float,
+                finger_half: float = FINGER_OPEN_HALF) -> bool:
+    """Whether any point (world) lies within `margin` of the arm's capsules or its hand at `tcp` (fingers
+    `finger_half` from the TCP; default open)."""
     if len(points) == 0:
         return False
     near = point_segment_distances(points, segments) < LINK_RADIUS_M + margin
-    return bool(near.any()) or points_in_hand((points - tcp[:3, 3]) @ tcp[:3, :3], margin)
+    return bool(near.any()) or points_in_hand((points - tcp[:3, 3]) @ tcp[:3, :3], margin, finger_half)
 
 
 def clash(segments: dict[str, np.ndarray], tcps: dict[str, np.ndarray], held: dict[str, np.ndarray],
-          margin: float) -> str | None:
+          margin: float, finger_halves: dict[str, float] | None = None) -> str | None:
     """What touches what at one pair of joint goals, or None when all is clear. `segments`/`tcps`: arm ->
-    its capsules and TCP pose; `held`: arm -> the (world) points of the piece it holds."""
+    its capsules and TCP pose; `held`: arm -> the (world) points of the piece it holds; `finger_halves`:
+    arm -> where its fingers are (closed on its piece; default open)."""
     (a, b) = tuple(segments)
-    if hands_collide(tcps[a], tcps[b], margin):
+    halves = {arm: FINGER_OPEN_HALF for arm in (a, b)} | (finger_halves or {})
+    if hands_collide(tcps[a], tcps[b], margin, (halves[a], halves[b])):
         return f"the hands of {a} and {b} meet"
     if arms_clash(segments[a], segments[b], margin):
         return f"the arms {a} and {b} meet"
     for arm, other in ((a, b), (b, a)):
-        if arm_touches(held[other], segments[arm], tcps[arm], margin):
+        if arm_touches(held[other], segments[arm], tcps[arm], margin, halves[arm]):
             return f"{arm} touches the piece {other} holds"
     return None

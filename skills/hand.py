@@ -56,10 +56,15 @@ class PointSets:
         return out
 
 
+def widest_between_pads(sets_G: PointSets) -> np.ndarray:
+    """(count,) per set of points, the largest |y| among those between the pads; -inf where none is."""
+    between = between_pads(sets_G.points)
+    return sets_G.max(np.where(between, np.abs(sets_G.points[:, 1]), -np.inf))
+
+
 def pregrasp_widths(sets_G: PointSets) -> np.ndarray:
     """(count,) `pregrasp_width` of each set of points."""
-    between = between_pads(sets_G.points)
-    widest = sets_G.max(np.where(between, np.abs(sets_G.points[:, 1]), -np.inf))
+    widest = widest_between_pads(sets_G)
     return np.where(widest > -np.inf, np.minimum(panda.GRIPPER_WIDTH_MAX, 2 * widest + OPENING_MARGIN_M),
                     panda.GRIPPER_WIDTH_MAX)
 
@@ -121,19 +126,40 @@ def holds_without_pivot(points_G: np.ndarray) -> bool:
     return bool(contacts_hold_without_pivot(pad_contacts(PointSets.one(points_G)))[0])
 
 
-# The hand as three boxes in the TCP frame, fingers open: (centre, half extents).
-FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.02, 0.05
+# The hand as three boxes in the TCP frame: the fingers (with the material between them), the palm, the
+# wrist. FINGER_THICK: from a finger's contact face to its back (the sim's finger body, hw/panda/model.py).
+FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.026, 0.05
 PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
 WRIST_HALF, WRIST_END = 0.045, 0.21  # behind the palm, up to link 7's flange
-HAND_BOXES = (
-    (np.array([0.0, 0.0, (PAD_HALF_Z - FINGER_LEN) / 2]),
-     np.array([PAD_HALF_X, FINGER_OPEN_HALF + FINGER_THICK, (PAD_HALF_Z + FINGER_LEN) / 2])),
-    (np.array([0.0, 0.0, -FINGER_LEN - PALM_DEPTH / 2]), np.array([PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH / 2])),
-    (np.array([0.0, 0.0, -(FINGER_LEN + PALM_DEPTH + WRIST_END) / 2]),
-     np.array([WRIST_HALF, WRIST_HALF, (WRIST_END - FINGER_LEN - PALM_DEPTH) / 2])),
-)
+
+
+def hand_boxes(finger_half: float = FINGER_OPEN_HALF) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """(centre, half extents) of the hand's boxes, TCP frame, the fingers' contact faces `finger_half`
+    from the TCP (open: FINGER_OPEN_HALF; holding a piece: half its width between the pads)."""
+    return (
+        (np.array([0.0, 0.0, (PAD_HALF_Z - FINGER_LEN) / 2]),
+         np.array([PAD_HALF_X, finger_half + FINGER_THICK, (PAD_HALF_Z + FINGER_LEN) / 2])),
+        (np.array([0.0, 0.0, -FINGER_LEN - PALM_DEPTH / 2]), np.array([PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH / 2])),
+        (np.array([0.0, 0.0, -(FINGER_LEN + PALM_DEPTH + WRIST_END) / 2]),
+         np.array([WRIST_HALF, WRIST_HALF, (WRIST_END - FINGER_LEN - PALM_DEPTH) / 2])),
+    )
+
+
+HAND_BOXES = hand_boxes()
 HAND_CORNERS = np.array([c + h * np.array([sx, sy, sz]) for c, h in HAND_BOXES
                          for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def held_finger_halves(sets_G: PointSets) -> np.ndarray:
+    """(count,) where the fingers stop when they close on each set of points (TCP frame): half the
+    widest material between the pads (the Panda's fingers close symmetrically); fully open if none."""
+    widest = widest_between_pads(sets_G)
+    return np.where(widest > -np.inf, np.minimum(widest, FINGER_OPEN_HALF), FINGER_OPEN_HALF)
+
+
+def held_finger_half(points_G: np.ndarray) -> float:
+    """`held_finger_halves` of one set of points."""
+    return float(held_finger_halves(PointSets.one(points_G))[0])
 
 
 def _boxes_overlap(Ra: np.ndarray, ca: np.ndarray, ha: np.ndarray, Rb: np.ndarray, cb: np.ndarray,
@@ -151,20 +177,23 @@ def _boxes_overlap(Ra: np.ndarray, ca: np.ndarray, ha: np.ndarray, Rb: np.ndarra
     return True
 
 
-def hands_collide(X_a: np.ndarray, X_b: np.ndarray, margin: float = 0.0) -> bool:
-    """Whether two open hands at TCP poses X_a, X_b (one frame) overlap, boxes grown by `margin`."""
-    for ca, ha in HAND_BOXES:
-        for cb, hb in HAND_BOXES:
+def hands_collide(X_a: np.ndarray, X_b: np.ndarray, margin: float = 0.0,
+                  finger_halves: tuple[float, float] = (FINGER_OPEN_HALF, FINGER_OPEN_HALF)) -> bool:
+    """Whether two hands at TCP poses X_a, X_b (one frame) overlap, boxes grown by `margin`, their fingers
+    `finger_halves` from the TCP (`hand_boxes`; default fully open)."""
+    for ca, ha in hand_boxes(finger_halves[0]):
+        for cb, hb in hand_boxes(finger_halves[1]):
             if _boxes_overlap(X_a[:3, :3], X_a[:3, :3] @ ca + X_a[:3, 3], ha + margin,
                               X_b[:3, :3], X_b[:3, :3] @ cb + X_b[:3, 3], hb + margin):
                 return True
     return False
 
 
-def points_in_hand(points_G: np.ndarray, margin: float = 0.0) -> bool:
-    """Whether any point (TCP frame) lies inside the open fingers' sweep or the palm, grown by `margin`."""
+def points_in_hand(points_G: np.ndarray, margin: float = 0.0, finger_half: float = FINGER_OPEN_HALF) -> bool:
+    """Whether any point (TCP frame) lies inside the fingers (and between them), `finger_half` from the
+    TCP (default fully open: their sweep), or the palm, grown by `margin`."""
     x, y, z = np.abs(points_G[:, 0]), np.abs(points_G[:, 1]), points_G[:, 2]
-    fingers = (x <= PAD_HALF_X + margin) & (y <= FINGER_OPEN_HALF + FINGER_THICK + margin) & \
+    fingers = (x <= PAD_HALF_X + margin) & (y <= finger_half + FINGER_THICK + margin) & \
         (z >= -FINGER_LEN - margin) & (z <= PAD_HALF_Z + margin)
     palm = (z < -FINGER_LEN) & (z >= -FINGER_LEN - PALM_DEPTH) & (x <= PALM_HALF_X + margin) & \
         (y <= PALM_HALF_Y + margin)

@@ -39,26 +39,54 @@ def goals_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, gap: float
 
 
 def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float,
-             clearance: float) -> str | None:
+             clearance: float, finger_halves: dict[str, float] | None = None) -> str | None:
     """What meets with the arms at `goals`, the pieces `gap` from assembled at M (skills/arm_clearance.py;
-    None: all clear by `clearance`)."""
+    None: all clear by `clearance`). `finger_halves`: arm -> where its fingers hold its piece (default open)."""
     shape, parts = ctx.task.imaginary_points, ctx.task.parts
     pieces = piece_targets(M, direction, gap, ctx.arms)
     held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
             for arm, X in pieces.items()}
     segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
     tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
-    return clash(segments, tcps, held, clearance)
+    return clash(segments, tcps, held, clearance, finger_halves)
 
 
-CLEAR, MEETS, UNREACHABLE = 2, 1, 0  # how well a set of grasps aligns (`alignment_fit`)
+# How well a set of grasps aligns at an alignment pose (`fit_at`), best first: nothing meets at the gap or
+# assembled, with WIDE_M to spare, or with the clearance asked; nothing meets at the gap (with WIDE_M to
+# spare, or the clearance) but something does once assembled, which stops the push short; something meets
+# at the gap already (the push stops at once); not reached at both.
+CLEAR_WIDE, CLEAR, CLEAR_AT_GAP_WIDE, CLEAR_AT_GAP, MEETS, UNREACHABLE = 5, 4, 3, 2, 1, 0
+FITS = (CLEAR_WIDE, CLEAR, CLEAR_AT_GAP_WIDE, CLEAR_AT_GAP, MEETS, UNREACHABLE)
+# A clearance to spare: a piece that turns a few degrees in the hand after the check (on the lift, on the
+# carry) moves a hand 10 cm from the fingers by a centimetre or two.
+WIDE_M = 0.02
+
+
+def fit_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, gap: float, at_gap: dict[str, np.ndarray],
+           assembled: dict[str, np.ndarray], clearance: float, finger_halves: dict[str, float] | None
+           ) -> tuple[int, str | None]:
+    """(how well it fits: one of FITS but UNREACHABLE, what meets where: None if nothing) at one alignment
+    pose both arms reach (`at_gap`, `assembled`: the joint goals there; `clash_at`)."""
+    def clear(goals: dict[str, np.ndarray], at: float, margin: float) -> str | None:
+        return clash_at(ctx, M, direction, goals, at, margin, finger_halves)
+
+    wide = max(clearance, WIDE_M)
+    gap_wide = clear(at_gap, gap, wide) is None
+    if not gap_wide and (why := clear(at_gap, gap, clearance)) is not None:
+        return MEETS, f"{why} at the gap"
+    if clear(assembled, 0.0, wide) is None:
+        return (CLEAR_WIDE if gap_wide else CLEAR), None
+    if (why := clear(assembled, 0.0, clearance)) is None:
+        return CLEAR, None
+    return (CLEAR_AT_GAP_WIDE if gap_wide else CLEAR_AT_GAP), f"{why} once assembled"
 
 
 def alignment_fit(ctx: SkillContext, planned: np.ndarray, direction: np.ndarray, gap: float,
-                  in_hand: dict[str, np.ndarray], clearance: float) -> int:
+                  in_hand: dict[str, np.ndarray], clearance: float,
+                  finger_halves: dict[str, float] | None = None) -> int:
     """How well the pieces, held as `in_hand` says, can be aligned at some alignment pose (of the first
-    `PICK_SHIFTS` shifts): CLEAR if both arms reach the pieces' poses at the gap and assembled with
-    nothing meeting there (`clash_at`), MEETS if they reach both but something meets, else UNREACHABLE."""
+    `PICK_SHIFTS` shifts): the best `fit_at` over the poses where both arms reach the pieces' poses at
+    the gap and assembled, else UNREACHABLE."""
     fit = UNREACHABLE
     for M, _ in alignment_poses(planned, direction, SHIFTS_M[:PICK_SHIFTS]):
         at_gap = goals_at(ctx, M, direction, gap, in_hand)
@@ -67,8 +95,7 @@ def alignment_fit(ctx: SkillContext, planned: np.ndarray, direction: np.ndarray,
         assembled = goals_at(ctx, M, direction, 0.0, in_hand, at_gap)
         if assembled is None:
             continue
-        if clash_at(ctx, M, direction, at_gap, gap, clearance) is None and \
-                clash_at(ctx, M, direction, assembled, 0.0, clearance) is None:
-            return CLEAR
-        fit = MEETS
+        fit = max(fit, fit_at(ctx, M, direction, gap, at_gap, assembled, clearance, finger_halves)[0])
+        if fit == CLEAR_WIDE:
+            break
     return fit

@@ -31,7 +31,8 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
-from skills.align.reach import ROLLS_DEG, SHIFTS_M, alignment_poses, clash_at, goals_at
+from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses, fit_at,
+                                goals_at)
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
@@ -110,12 +111,16 @@ class AlignSkill(Skill):
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
         """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
-        moved one both arms reach, there and at the assembled pose, without the arms, the hands or an
-        arm and the other piece meeting at either (skills/arm_clearance.py); failing that, the first
-        reached at both, then the first reached at the gap."""
+        moved one both arms reach, there and at the assembled pose, without the arms, the hands (their
+        fingers where they hold the pieces) or an arm and the other piece coming within `WIDE_M` of each
+        other at either (skills/align/reach.py); failing that, the first with the best fit found (clear
+        by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
+        something meeting at the gap), then the first reached at the gap only."""
         ctx = self.ctx
-        assemblable = reachable = None  # fallbacks: reached at both poses (something meets); at the gap only
+        best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
+        reachable = None
         clashes: dict[str, int] = {}
+        halves = {arm: ctx.state(arm).gripper_width / 2 for arm in ctx.arms}
         for M, roll in alignment_poses(planned, direction):
             targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
@@ -124,19 +129,19 @@ class AlignSkill(Skill):
             reachable = reachable or (M, roll, targets, goals)
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
                 continue
-            assemblable = assemblable or (M, roll, targets, goals)
-            why = clash_at(ctx, M, direction, goals, self.params.gap_m, self.params.clearance_m) or \
-                clash_at(ctx, M, direction, assembled, 0.0, self.params.clearance_m)
-            if why is None:
+            fit, why = fit_at(ctx, M, direction, self.params.gap_m, goals, assembled, self.params.clearance_m, halves)
+            if fit == CLEAR_WIDE:
                 return M, roll, targets, goals
-            clashes[why] = clashes.get(why, 0) + 1
-        if clashes:
+            best.setdefault(fit, (M, roll, targets, goals))
+            if why is not None:
+                clashes[why] = clashes.get(why, 0) + 1
+        if clashes and max(best, default=UNREACHABLE) < CLEAR:
             ctx.log("align: at every alignment pose both arms reach, something meets (" +
                     ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
-        if assemblable is None and reachable is not None:
+        if not best and reachable is not None:
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
                     "WARN")
-        return assemblable or reachable
+        return best[max(best)] if best else reachable
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:

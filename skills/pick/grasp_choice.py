@@ -8,10 +8,11 @@ from dataclasses import replace
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
-from skills.align.reach import CLEAR, MEETS, UNREACHABLE, alignment_fit
+from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, FITS, MEETS, UNREACHABLE,
+                                alignment_fit)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, held_finger_half
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -25,10 +26,10 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     grasp poses, such that both arms reach an alignment pose with these grasps with nothing meeting there
     (the first `params.alignment_checks` sets only: each check is an IK search) and all hands (these and
     the `held` ones: arm -> TCP pose) clear each other once assembled; failing that, the best such set:
-    by how well it aligns (clear, reached with something meeting, not reached), then by whether the hands
-    clear once assembled. Marks the candidates
-    tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none left. `poses`: where the
-    pieces' model frames lie (empty: every grasp counts as clearing)."""
+    by how well it aligns (skills/align/reach.FITS: clear with room to spare, clear, clear at the gap
+    only, something meeting at the gap, not reached), then by whether the hands clear once assembled.
+    Marks the candidates tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none
+    left. `poses`: where the pieces' model frames lie (empty: every grasp counts as clearing)."""
     tried = {arm: ctx.task.tried_grasps.setdefault(arm, []) for arm in active}
     options = {arm: [(i, g) for i, planned in enumerate(plan.candidates.get(arm) or [plan.grasps[arm]])
                      if i not in tried[arm] for g in (planned, flipped(planned))]  # x and -x grasp alike
@@ -65,7 +66,7 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
         return None
 
     found = next(filter(None, (pick(list(active), dict(held), clear, least_fit)
-                               for least_fit in (CLEAR, MEETS, UNREACHABLE) for clear in (True, False))), None)
+                               for least_fit in FITS for clear in (True, False))), None)
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
         chosen_k = found[arm][0] if found else None
         for index in dict.fromkeys(i for i, _ in options[arm]):
@@ -73,9 +74,11 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             if chosen_k in ks or all(reach.get((arm, k), 0) is None for k in ks):
                 tried[arm].append(index)
     if fits:
-        counts = [sum(f == k for f in fits.values()) for k in (CLEAR, MEETS)]
+        counts = [sum(f in kinds for f in fits.values())
+                  for kinds in ((CLEAR_WIDE, CLEAR), (CLEAR_AT_GAP_WIDE, CLEAR_AT_GAP), (MEETS,))]
         ctx.log(f"pick: of {len(fits)} grasp sets checked, {counts[0]} reach an alignment pose with all clear, "
-                f"{counts[1]} with something meeting", "INFO" if counts[0] else "WARN")
+                f"{counts[1]} one clear at the gap (something meets once assembled), {counts[2]} one with "
+                "something meeting at the gap", "INFO" if counts[0] else "WARN")
     if found is None:
         empty = [arm for arm in active if not any(reachable(arm, k) for k in range(len(options[arm])))]
         return f"{', '.join(empty) or active[0]}: no reachable grasp candidate left"
@@ -87,13 +90,25 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
     """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
     `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; CLEAR where a
     pose is unknown)."""
-    parts = ctx.task.parts
+    parts, shape = ctx.task.parts, ctx.task.imaginary_points
     if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
         return CLEAR
     in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
-                         params.alignment_clearance_m)
+                         params.alignment_clearance_m, _finger_halves(ctx, in_hand, shape))
+
+
+def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray], shape: dict[str, np.ndarray]) -> dict[str, float]:
+    """arm -> where its fingers will hold its piece: measured on a held one, else where they stop on the
+    piece's shape (X_G_P from `in_hand`)."""
+    parts, out = ctx.task.parts, {}
+    for arm, X_GP in in_hand.items():
+        if arm in ctx.task.grasped:
+            out[arm] = ctx.state(arm).gripper_width / 2
+        elif parts[arm] in shape:
+            out[arm] = held_finger_half(shape[parts[arm]] @ X_GP[:3, :3].T + X_GP[:3, 3])
+    return out
 
 
 def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],

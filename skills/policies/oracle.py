@@ -4,16 +4,19 @@ aid: when the oracle fails, the fault is in execution (IK, control, friction), n
 
 Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
 approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
-material between the pads and under pad points that span an area (skills/hand.py), pressed squarely (surface normals along the finger line where the pads
-land: on a slanted face the closing fingers turn the piece by tens of degrees), nothing where the open
-fingers or the palm would be, fingertips above the table, and at the assembled pose nothing of the other piece inside the hand; at the alignment pose the
-hand (fingers, palm, wrist) must stay on its piece's side of the plane between the pieces, or the two
-hands would meet before the pieces do. Among those: near the piece's
-centre of mass (little torque to slip), as much along the assembly motion as possible, top-down on the
-table, and pointing away from the arm's base (reachable). Approaches tried per contact point: top-down,
-along the inward normal, along the direction that becomes the assembly motion at the alignment pose, and
-the halfway blends of these."""
+material between the pads and under pad points that span an area (skills/hand.py), pressed squarely
+(surface normals along the finger line where the pads land: on a slanted face the closing fingers turn the
+piece by tens of degrees), one solid piece between the pads (not two walls of a shell across a hollow),
+nothing where the open fingers or the palm would be, fingertips above the table, and at the assembled pose
+nothing of the other piece inside the hand; at the alignment pose the hand (fingers, palm, wrist) must stay
+on its piece's side of the plane between the pieces, or the two hands would meet before the pieces do.
+Among those: near the piece's centre of mass (little torque to slip), as much along the assembly motion as
+possible, top-down on the table, and pointing away from the arm's base (reachable). Approaches tried per
+contact point: top-down, along the inward normal, along the direction that becomes the assembly motion at
+the alignment pose, its horizontal part, and the halfway blends of these."""
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -27,6 +30,7 @@ from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNER
                          PALM_HALF_Y, hands_collide, holds_without_pivot, points_in_hand, pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
+THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
 
 
 class OracleParams(BaseModel):
@@ -43,6 +47,20 @@ class OracleParams(BaseModel):
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
     min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
                                "surface normals where the pads press (lower: the closing turns the piece)")
+
+
+def solid_between(mesh, X_WP: np.ndarray, X_WG: np.ndarray, span: tuple[float, float]) -> bool:
+    """Whether the material the pads press (`span`: its y extent in the TCP frame) is one solid piece
+    along the finger line, not two walls of a shell with a hollow between them: the closing fingers
+    fold such a grasp (measured: a mug half pinched across its opening turned 78 deg in the hand and
+    closed on one wall). A span as thin as a wall is solid by construction."""
+    lo, hi = span
+    if hi - lo <= THIN_WALL_M:
+        return True
+    ys = np.linspace(lo, hi, 7)[1:-1]
+    along = X_WG[:3, 3] + np.outer(ys, X_WG[:3, 1])  # world points on the finger line, between the pads
+    inside = mesh.contains((along - X_WP[:3, 3]) @ X_WP[:3, :3])
+    return bool(np.mean(inside) >= 0.6)
 
 
 def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
@@ -137,7 +155,7 @@ class OraclePolicy(Policy):
         centre = np.mean([np.asarray(p.com, float) for p in self.asset.pieces[:2]], axis=0)
         seam = (float(behind_w @ (X_WP[:3, :3] @ centre + X_WP[:3, 3])), behind_w)  # the plane between the pieces
         size = float(np.linalg.norm(mesh.extents))
-        scored: list[tuple[float, GraspPose]] = []
+        scored: list[tuple[float, GraspPose, tuple[float, float]]] = []
         for contact, normal in zip(contacts_w, normals_w):
             for approach in self._approaches(normal, behind_w):
                 behind = float(approach @ behind_w)  # the approach at the alignment pose, along the motion
@@ -150,17 +168,21 @@ class OraclePolicy(Policy):
                         X = np.eye(4)
                         X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
                         X[:3, 3] = contact + depth * approach
-                        score = self._score(X, cloud_w, cloud_nw, other_w, com_w, size, alignment, X_WP,
-                                            behind, None if relaxed else seam, arm)
-                        if score is not None:
-                            scored.append((score, GraspPose(part, X, contact, score)))
+                        scored_span = self._score(X, cloud_w, cloud_nw, other_w, com_w, size, alignment, X_WP,
+                                                  behind, None if relaxed else seam, arm)
+                        if scored_span is not None:
+                            score, span = scored_span
+                            scored.append((score, GraspPose(part, X, contact, score), span))
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
             return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True)
         if not scored:
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
-        chosen = self._spread([g for _, g in scored], [])
+        spans = {id(g): span for _, g, span in scored}
+        chosen = self._spread([g for _, g, _ in scored], [],
+                              lambda g: solid_between(mesh, X_WP, g.X_WG, spans[id(g)])) or \
+            self._spread([g for _, g, _ in scored], [])  # better a grasp across a hollow than none
         if len(chosen) < self.params.n_candidates and not relaxed:
             # Too few for pick to find a reachable one: after them, the best grasps that may meet the other hand.
             chosen = self._spread(self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng,
@@ -186,22 +208,30 @@ class OraclePolicy(Policy):
             [g for g, ok in zip(candidates[second], clear[lead]) if not ok]
         return {first: ranked_first, second: ranked_second}
 
-    def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose]) -> list[GraspPose]:
-        """`chosen` extended by the `ranked` grasps, no two within 1 cm and 20 deg, up to n_candidates."""
+    def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose],
+                keep: Callable[[GraspPose], bool] | None = None) -> list[GraspPose]:
+        """`chosen` extended by the `ranked` grasps (those `keep` accepts), no two within 1 cm and 20 deg,
+        up to n_candidates."""
         chosen = list(chosen)
         for grasp in ranked:
             if len(chosen) >= self.params.n_candidates:
                 break
             if all(np.linalg.norm(grasp.X_WG[:3, 3] - g.X_WG[:3, 3]) > 0.01
-                   or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen):
+                   or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen) and \
+                    (keep is None or keep(grasp)):
                 chosen.append(grasp)
         return chosen
 
     @staticmethod
     def _approaches(normal: np.ndarray, behind: np.ndarray) -> list[np.ndarray]:
-        """Top-down, the inward normal, the assembly motion and their halfway blends; never from below."""
+        """Top-down, the inward normal, the assembly motion, its horizontal part (the motion itself may
+        point up from the table: then only a horizontal approach comes from behind) and their halfway
+        blends; never from below."""
         down = np.array([0.0, 0.0, -1.0])
         base = [down, unit(-normal), unit(behind)]
+        level = np.array([behind[0], behind[1], 0.0])
+        if np.linalg.norm(level) > 0.2 * np.linalg.norm(behind):
+            base.append(unit(level))
         blends = [a + b for i, a in enumerate(base) for b in base[i + 1:] if np.linalg.norm(a + b) > 1e-3]
         out: list[np.ndarray] = []
         for a in [*base, *(unit(b) for b in blends)]:
@@ -212,7 +242,8 @@ class OraclePolicy(Policy):
     def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, normals_w: np.ndarray, other_w: np.ndarray,
                com_w: np.ndarray, size: float,
                alignment: np.ndarray, X_WP: np.ndarray, behind: float, seam: tuple[float, np.ndarray] | None,
-               arm: str) -> float | None:
+               arm: str) -> tuple[float, tuple[float, float]] | None:
+        """(score, (lowest, highest) y of the material between the pads) of a grasp, None if it fails a check."""
         R, t = X_WG[:3, :3], X_WG[:3, 3]
         p = (cloud_w - t) @ R  # piece points in the gripper frame
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
@@ -251,7 +282,7 @@ class OraclePolicy(Policy):
             outward[2] = 0.0
             score += 0.5 * float(X_align[:3, 2] @ unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
-        return float(score)
+        return float(score), (float(span_lo), float(span_hi))
 
     @staticmethod
     def _squeeze(y: np.ndarray, normal_along_y: np.ndarray, lo: float, hi: float, band: float = 0.002) -> float:
