@@ -1,8 +1,9 @@
 """The hand model the grasp planners share (skills/hand.py)."""
 import numpy as np
 
-from skills.hand import (PAD_POINTS_XZ, PointSets, clear_once_assembled, contacts_hold_without_pivot, hands_collide,
-                         holds_without_pivot, pad_contacts, pad_support, pregrasp_width, pregrasp_widths)
+from skills.hand import (FINGER_OPEN_HALF, PAD_POINTS_XZ, PointSets, clear_once_assembled, contacts_hold_without_pivot,
+                         hands_collide, held_finger_half, holds_without_pivot, pad_contacts, pad_support,
+                         points_in_hand, pregrasp_width, pregrasp_widths)
 
 
 def _wall(top_z: float, thickness: float = 0.005, slant: float = 0.0) -> np.ndarray:
@@ -77,3 +78,16 @@ def test_the_batched_checks_are_those_of_each_set_alone():
         assert {xz for xz, pressed in zip(PAD_POINTS_XZ, contacts[k, 1]) if pressed} == minus
         assert contacts_hold_without_pivot(contacts[k]) == holds_without_pivot(points)
         assert pregrasp_widths(batch)[k] == pregrasp_width(points)
+
+
+def test_the_fingers_stop_on_the_widest_material_between_the_pads():
+    assert abs(held_finger_half(_wall(-0.015, thickness=0.01)) - 0.005) < 1e-9
+    assert held_finger_half(np.array([[0.0, 0.0, 0.2]])) == FINGER_OPEN_HALF  # nothing there: open
+    beside = _wall(-0.015, thickness=0.01) + np.array([0.05, 0.0, 0.0])  # beside the pads, not between them
+    assert held_finger_half(beside) == FINGER_OPEN_HALF
+
+
+def test_a_point_beside_the_closed_fingers_is_outside_the_hand():
+    point = np.array([[0.0, 0.04, 0.0]])  # 4 cm out along the finger line, level with the pads
+    assert points_in_hand(point)  # the open fingers sweep to 6.6 cm
+    assert not points_in_hand(point, 0.005, finger_half=0.005)

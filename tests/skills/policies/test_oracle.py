@@ -6,7 +6,7 @@ import numpy as np
 import trimesh
 
 from skills.geometry import sample_surface
-from skills.policies.oracle import OraclePolicy
+from skills.policies.oracle import OraclePolicy, solid_between
 
 
 def _squeeze_of_box(turn_deg: float) -> float:
@@ -23,3 +23,23 @@ def _squeeze_of_box(turn_deg: float) -> float:
 def test_square_pads_score_one_slanted_less():
     assert _squeeze_of_box(0.0) > 0.99
     assert 0.6 < _squeeze_of_box(40.0) < 0.85
+
+
+def _grasp_across_y(x: float) -> np.ndarray:
+    """A top-down grasp at (x, 0), the fingers closing along world y."""
+    X = np.eye(4)
+    X[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    X[:3, 3] = [x, 0.0, 0.0]
+    return X
+
+
+def test_a_grasp_across_a_hollow_is_not_solid_a_wall_pinch_and_a_block_are():
+    outer = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    inner = trimesh.creation.box(extents=(0.05, 0.05, 0.06))
+    shell = outer.difference(inner)  # a square tube, 5 mm walls: the hollow runs along z
+    assert shell.is_watertight
+    X_WP = np.eye(4)
+    assert not solid_between(shell, X_WP, _grasp_across_y(0.0), (-0.03, 0.03))  # both walls, the hollow between
+    assert solid_between(shell, X_WP, _grasp_across_y(0.0), (0.025, 0.03))  # one wall, pinched
+    block = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    assert solid_between(block, X_WP, _grasp_across_y(0.0), (-0.03, 0.03))
