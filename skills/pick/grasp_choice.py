@@ -99,25 +99,18 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
     """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
     `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; CLEAR where a
     pose is unknown)."""
-    parts, shape = ctx.task.parts, ctx.task.imaginary_points
+    parts = ctx.task.parts
     if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
         return CLEAR
     in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
-                         params.alignment_clearance_m, _finger_halves(ctx, in_hand, shape))
+                         params.alignment_clearance_m, _finger_halves(ctx, in_hand))
 
 
-def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray], shape: dict[str, np.ndarray]) -> dict[str, float]:
-    """arm -> where its fingers will hold its piece: measured on a held one, else where they stop on the
-    piece's shape (X_G_P from `in_hand`)."""
-    parts, out = ctx.task.parts, {}
-    for arm, X_GP in in_hand.items():
-        if arm in ctx.task.grasped:
-            out[arm] = ctx.state(arm).gripper_width / 2
-        elif parts[arm] in shape:
-            out[arm] = held_finger_half(shape[parts[arm]] @ X_GP[:3, :3].T + X_GP[:3, 3])
-    return out
+def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray]) -> dict[str, float]:
+    """arm -> where its fingers will hold its piece (`_finger_half`; X_G_P from `in_hand`)."""
+    return {arm: _finger_half(ctx, arm, inverse(X_GP), ctx.task.parts[arm]) for arm, X_GP in in_hand.items()}
 
 
 CLEARS, CLEARS_AT_GAP, MEETS_AT_GAP = 2, 1, 0  # `clearance`, best first
@@ -153,7 +146,8 @@ def clearance(ctx: SkillContext, params: PickParams, arm: str, grasp: GraspPose,
 
 
 def _finger_half(ctx: SkillContext, arm: str, hand_in_object: np.ndarray, part: str) -> float:
-    """Where `arm`'s fingers hold `part`: measured if it is held, else where they stop on its shape."""
+    """Where `arm`'s fingers hold `part` (its hand at `hand_in_object`, X_P_G): measured if it is held,
+    else where they stop on its shape."""
     if arm in ctx.task.grasped:
         return ctx.state(arm).gripper_width / 2
     shape = ctx.task.imaginary_points.get(part)
