@@ -11,9 +11,8 @@ from models.plan import AssemblyPlan, GraspPose
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, FITS, MEETS, UNREACHABLE,
                                 alignment_fit)
 from skills.context import SkillContext
-from skills.geometry import inverse, translated, unit_or_zero
-from skills.hand import (FINGER_OPEN_HALF, HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, hands_collide,
-                         held_finger_half)
+from skills.geometry import inverse, translated
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, held_finger_half
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -52,30 +51,22 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             fits[key] = alignment(ctx, params, plan, hands, poses)
         return fits[key]
 
-    rooms: dict[tuple, int] = {}
-
-    def room(arm: str, k: int, partners: dict[str, np.ndarray]) -> int:
-        key = (arm, k, b"".join(partners[a].tobytes() for a in sorted(partners)))
-        if key not in rooms:
-            rooms[key] = clearance(ctx, params, arm, options[arm][k][1], partners, poses)
-        return rooms[key]
-
-    def pick(arms: list[str], partners: dict[str, np.ndarray], least_room: int, least_fit: int) -> dict | None:
+    def pick(arms: list[str], partners: dict[str, np.ndarray], must_clear: bool, least_fit: int) -> dict | None:
         if not arms:
             return {} if least_fit == UNREACHABLE or fit(partners) >= least_fit else None
         arm, rest = arms[0], arms[1:]
         for k, (_, grasp) in enumerate(options[arm]):
-            if room(arm, k, partners) < least_room:
+            if must_clear and not clears(ctx, arm, grasp, partners, poses):
                 continue
             if (qs := reachable(arm, k)) is None:
                 continue
-            others = pick(rest, {**partners, arm: grasp.X_WG}, least_room, least_fit)
+            others = pick(rest, {**partners, arm: grasp.X_WG}, must_clear, least_fit)
             if others is not None:
                 return {arm: (k, grasp, *qs), **others}
         return None
 
-    found = next(filter(None, (pick(list(active), dict(held), least_room, least_fit) for least_fit in FITS
-                               for least_room in (CLEARS, CLEARS_AT_GAP, MEETS_AT_GAP))), None)
+    found = next(filter(None, (pick(list(active), dict(held), clear, least_fit)
+                               for least_fit in FITS for clear in (True, False))), None)
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
         chosen_k = found[arm][0] if found else None
         for index in dict.fromkeys(i for i, _ in options[arm]):
@@ -99,61 +90,40 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
     """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
     `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; CLEAR where a
     pose is unknown)."""
-    parts = ctx.task.parts
+    parts, shape = ctx.task.parts, ctx.task.imaginary_points
     if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
         return CLEAR
     in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
-                         params.alignment_clearance_m, _finger_halves(ctx, in_hand))
+                         params.alignment_clearance_m, _finger_halves(ctx, in_hand, shape))
 
 
-def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray]) -> dict[str, float]:
-    """arm -> where its fingers will hold its piece (`_finger_half`; X_G_P from `in_hand`)."""
-    return {arm: _finger_half(ctx, arm, inverse(X_GP), ctx.task.parts[arm]) for arm, X_GP in in_hand.items()}
+def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray], shape: dict[str, np.ndarray]) -> dict[str, float]:
+    """arm -> where its fingers will hold its piece: measured on a held one, else where they stop on the
+    piece's shape (X_G_P from `in_hand`)."""
+    parts, out = ctx.task.parts, {}
+    for arm, X_GP in in_hand.items():
+        if arm in ctx.task.grasped:
+            out[arm] = ctx.state(arm).gripper_width / 2
+        elif parts[arm] in shape:
+            out[arm] = held_finger_half(shape[parts[arm]] @ X_GP[:3, :3].T + X_GP[:3, 3])
+    return out
 
 
-CLEARS, CLEARS_AT_GAP, MEETS_AT_GAP = 2, 1, 0  # `clearance`, best first
-
-
-def clearance(ctx: SkillContext, params: PickParams, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],
-              poses: dict[str, np.ndarray]) -> int:
-    """How much room `grasp` leaves, judged from the grasps alone (no IK: the hands' poses relative to
-    each other are fixed by the grasps, whatever the alignment pose): CLEARS once the pieces are
-    assembled, for the other hands (`partners`: arm -> its TCP pose, planned or held) and for the other
-    pieces (assembly drives them towards this hand), all in the unbroken object's frame, where each
-    piece's frame is once assembled; else CLEARS_AT_GAP if the hands, holding their pieces, clear each
-    other with the pieces `alignment_gap_m` apart (where the push starts); else MEETS_AT_GAP."""
+def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],
+           poses: dict[str, np.ndarray]) -> bool:
+    """Whether `grasp` leaves room once the pieces are assembled: for the other hands (`partners`: arm
+    -> its TCP pose, planned or held) and for the other pieces (assembly drives them towards this
+    hand). Hands and pieces expressed in the unbroken object's frame (each piece's frame is that
+    frame, so this is where they will be once assembled) must not overlap."""
     parts, shape = ctx.task.parts, ctx.task.imaginary_points
     if grasp.part not in poses or any(parts[other] not in poses for other in partners):
-        return CLEARS
-    hand = inverse(poses[grasp.part]) @ grasp.X_WG
-    others = {other: inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()}
-    if clear_once_assembled(hand, [points for part, points in shape.items() if part != grasp.part],
-                            list(others.values()), _assembly_sweep(ctx, arm), HAND_CLEARANCE_M):
-        return CLEARS
-    plan = ctx.task.plan
-    if plan is None:
-        return MEETS_AT_GAP
-    d = unit_or_zero(plan.alignment[:3, :3].T @ plan.disassembly_dir)  # object frame
-    side = {ctx.arms[0]: -1.0, ctx.arms[1]: 1.0}  # piece 1 sits at -gap, piece 2 at +gap (skills/align/targets.py)
-    half = _finger_half(ctx, arm, hand, grasp.part)
-    for other, X in others.items():
-        apart = translated(X, (side[other] - side[arm]) * params.alignment_gap_m * d)  # relative to this hand
-        if hands_collide(hand, apart, HAND_CLEARANCE_M, (half, _finger_half(ctx, other, X, parts[other]))):
-            return MEETS_AT_GAP
-    return CLEARS_AT_GAP
-
-
-def _finger_half(ctx: SkillContext, arm: str, hand_in_object: np.ndarray, part: str) -> float:
-    """Where `arm`'s fingers hold `part` (its hand at `hand_in_object`, X_P_G): measured if it is held,
-    else where they stop on its shape."""
-    if arm in ctx.task.grasped:
-        return ctx.state(arm).gripper_width / 2
-    shape = ctx.task.imaginary_points.get(part)
-    if shape is None:
-        return FINGER_OPEN_HALF
-    return held_finger_half((shape - hand_in_object[:3, 3]) @ hand_in_object[:3, :3])
+        return True
+    return clear_once_assembled(inverse(poses[grasp.part]) @ grasp.X_WG,
+                                [points for part, points in shape.items() if part != grasp.part],
+                                [inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()],
+                                _assembly_sweep(ctx, arm), HAND_CLEARANCE_M)
 
 
 def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:

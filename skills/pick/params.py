@@ -13,12 +13,8 @@ class PickParams(SkillParams):
     pregrasp_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.10
     lift_m: Annotated[float, Field(ge=0.0, le=0.4)] = 0.12
     grasp_force_n: GripperForceN = 60.0
-    # Below this the fingers met with nothing between them (the compliant pads read a 3 mm wall as 2-3 mm).
-    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.0015
+    min_finger_gap_m: Annotated[float, Field(ge=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.003
     max_disturbance_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.01
-    # Fingers that close this much narrower than the material the grasp put between them folded the grasp:
-    # the piece turned between them (a shell pinched across its hollow) and is held other than planned.
-    max_fold_m: Annotated[float, Field(gt=0.0, le=panda.GRIPPER_WIDTH_MAX)] = 0.012
     settle_s: Annotated[float, Field(gt=0.0, le=2.0)] = 0.3
     settle_checks: Annotated[int, Field(ge=0, le=20)] = 8
     hover_z_m: Annotated[float, Field(ge=0.0, le=0.6)] = 0.22  # via point above the table, from above

@@ -29,7 +29,7 @@ from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, translated
-from skills.hand import OPENING_MARGIN_M, pregrasp_width
+from skills.hand import pregrasp_width
 from skills.motion import (blocked, close_grippers, move_grippers, move_until, move_until_blocked,
                            solve_ik_within_limits)
 from skills.observation import displacement, observe_parts
@@ -123,8 +123,7 @@ class PickSkill(Skill):
             for arm in active) + " before closing")
         yield from close_grippers(ctx, {arm: p.grasp_force_n for arm in active})
         for arm in active:
-            failures[arm] = failures[arm] or self._gap_problem(arm, "closing") or \
-                self._folded(arm, widths[arm] - OPENING_MARGIN_M if widths[arm] < panda.GRIPPER_WIDTH_MAX else None)
+            failures[arm] = failures[arm] or self._gap_problem(arm, "closing")
             ctx.task.tcp_at_grasp[arm] = ctx.tcp_pose(arm)
         goals = {}
         for arm in active:
@@ -232,15 +231,6 @@ class PickSkill(Skill):
         slid = {arm: before[arm] - self.ctx.state(arm).gripper_width for arm in arms}
         return {arm: f"{arm}: the piece slid in the grip after the lift (fingers closed {d * 1000:.1f} mm in "
                      f"{p.hold_test_s:g} s)" for arm, d in slid.items() if d > p.max_slide_m}
-
-    def _folded(self, arm: str, material_m: float | None) -> str | None:
-        """Whether the fingers closed `max_fold_m` narrower than the material seen between them
-        (`material_m`; None: unknown), so the piece turned between them as they closed."""
-        width = self.ctx.state(arm).gripper_width
-        if material_m is None or width >= material_m - self.params.max_fold_m:
-            return None
-        return (f"{arm}: fingers closed to {width * 1000:.1f} mm on material {material_m * 1000:.1f} mm wide: "
-                "the piece turned between them")
 
     def _gap_problem(self, arm: str, when: str) -> str | None:
         """The grasp check: the fingers stopped on something. Each check's gap is recorded

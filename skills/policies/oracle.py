@@ -27,15 +27,13 @@ from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_HALF_X,
-                         PALM_HALF_Y, hands_collide, held_finger_half, holds_without_pivot, points_in_hand,
-                         pregrasp_width)
+                         PALM_HALF_Y, hands_collide, holds_without_pivot, points_in_hand, pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
 LINE_RADIUS_M = 0.003  # surface points this close to the finger line cross it
 FACE_INSET_M = 0.0025  # ... and this far inside the pressed faces lie between them (the faces' relief: ~1 mm)
 SOLID_SAMPLES = 20000  # surface points for the solid test: ~20 per crossing of the line
-POOL_FACTOR = 3  # candidates scored per arm before pairing, per candidate kept
 
 
 class OracleParams(BaseModel):
@@ -50,8 +48,6 @@ class OracleParams(BaseModel):
     seam_margin_m: float = Field(-0.015, ge=-0.05, le=0.05, description="how far the hand may reach past the "
                                  "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
-    alignment_gap_m: float = Field(0.05, ge=0.0, le=0.3, description="how far apart each piece is carried to the "
-                                   "alignment pose (align's gap_m): the hands must clear each other there")
     min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
                                "surface normals where the pads press (lower: the closing turns the piece)")
 
@@ -125,12 +121,10 @@ class OraclePolicy(Policy):
         alignment[:3, 3] = [centre[0], 0.0, self.table_top_z + self.params.lift_m]
         d_world = rotation @ d_object
         surfaces = {name: sample_surface(self.asset.piece(name).mesh(), 3000, rng)[0] for name in names}
-        pool = POOL_FACTOR * self.params.n_candidates  # paired down to n_candidates each
         candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, sign * d_world,
-                                                 surfaces[other], rng, count=pool)
+                                                 surfaces[other], rng)
                       for arm, name, other, sign in zip(arms, names, names[::-1], (1.0, -1.0))}
-        candidates = self._pair(candidates, arms, {arm: poses[n] for arm, n in zip(arms, names)},
-                                {arm: surfaces[n] for arm, n in zip(arms, names)}, d_object)
+        candidates = self._pair(candidates, arms, {arm: poses[n] for arm, n in zip(arms, names)})
         return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
                             disassembly_dir=d_world, alignment=alignment,
                             candidates=candidates, source=self.name)
@@ -147,12 +141,10 @@ class OraclePolicy(Policy):
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
                          motion: np.ndarray, other: np.ndarray, rng: np.random.Generator,
-                         relaxed: bool = False, count: int | None = None) -> list[GraspPose]:
-        """Up to `count` (default n_candidates) scored grasps of `part` (at X_WP) for `arm`, best first.
-        `motion`: the world direction the piece moves to assemble, at the alignment pose; `other`: the
-        other piece's surface points (object frame). `relaxed` (when nothing passes): the hand may cross
-        the plane between the pieces."""
-        count = count or self.params.n_candidates
+                         relaxed: bool = False) -> list[GraspPose]:
+        """Scored grasps of `part` (at X_WP) for `arm`, best first. `motion`: the world direction the piece
+        moves to assemble, at the alignment pose; `other`: the other piece's surface points (object frame).
+        `relaxed` (when nothing passes): the hand may cross the plane between the pieces."""
         piece = self.asset.piece(part)
         mesh = piece.mesh()
         cloud, cloud_normals = sample_surface(mesh, 3000, rng)
@@ -186,65 +178,48 @@ class OraclePolicy(Policy):
                             score, span = scored_span
                             scored.append((score, GraspPose(part, X, contact, score), span))
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
-            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True, count=count)
+            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True)
         if not scored:
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
         spans = {id(g): span for _, g, span in scored}
         dense = sample_surface(mesh, SOLID_SAMPLES, rng)[0] @ X_WP[:3, :3].T + X_WP[:3, 3]
-        chosen = self._spread([g for _, g, _ in scored], [], count,
+        chosen = self._spread([g for _, g, _ in scored], [],
                               lambda g: solid_between(dense, g.X_WG, spans[id(g)])) or \
-            self._spread([g for _, g, _ in scored], [], count)  # better a grasp across a hollow than none
+            self._spread([g for _, g, _ in scored], [])  # better a grasp across a hollow than none
         if len(chosen) < self.params.n_candidates and not relaxed:
             # Too few for pick to find a reachable one: after them, the best grasps that may meet the other hand.
             chosen = self._spread(self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng,
-                                                        relaxed=True, count=count), chosen, count)
+                                                        relaxed=True), chosen)
         return chosen
 
-    def _pair(self, candidates: dict[str, list[GraspPose]], arms: tuple[str, str], pieces: dict[str, np.ndarray],
-              surfaces: dict[str, np.ndarray], d_object: np.ndarray) -> dict[str, list[GraspPose]]:
-        """n_candidates per arm, ordered so the first of each arm's list go together: their relative pose
-        is fixed by the grasps alone, so no alignment pose can cure two hands that meet. Each pair's room
-        (`_room`): the hands, closed on their pieces, clear once assembled, else clear at the alignment
-        gap (where the push starts), else neither. The first arm's grasp with the best room leads (the
-        best scored among equals), then its others by their best room; the second arm's by their room
-        with the lead, in score order among equals. `surfaces`: arm -> its piece's points (object frame)."""
-        first, second = arms
+    def _pair(self, candidates: dict[str, list[GraspPose]], arms: tuple[str, str],
+              pieces: dict[str, np.ndarray]) -> dict[str, list[GraspPose]]:
+        """Reorder the candidates so the first of each arm's list go together: once assembled, the two
+        hands must not overlap (their relative pose is fixed by the grasps alone, so no alignment pose can
+        cure a clash). The first arm's best grasp with a compatible partner leads; the second arm's grasps
+        that clear it come first, in score order."""
         in_object = {arm: [np.linalg.inv(pieces[arm]) @ g.X_WG for g in candidates[arm]] for arm in arms}
-        halves = {arm: [held_finger_half((surfaces[arm] - H[:3, 3]) @ H[:3, :3]) for H in in_object[arm]]
-                  for arm in arms}
-        shift = 2.0 * self.params.alignment_gap_m * unit(d_object)  # the second hand, relative, at the gap
-        n = self.params.n_candidates
-        if not in_object[first] or not in_object[second]:
-            return {arm: candidates[arm][:n] for arm in arms}
-        room = np.array([[self._room(a, b, ha, hb, shift) for b, hb in zip(in_object[second], halves[second])]
-                         for a, ha in zip(in_object[first], halves[first])])
-        best = room.max(axis=1)
-        lead = int(np.argmax(best))  # the first of the best: candidates come best scored first
-        order_first = [lead] + sorted((i for i in range(len(best)) if i != lead), key=lambda i: (-best[i], i))
-        order_second = sorted(range(room.shape[1]), key=lambda j: (-room[lead, j], j))
-        return {first: [candidates[first][i] for i in order_first[:n]],
-                second: [candidates[second][j] for j in order_second[:n]]}
+        first, second = arms
+        clear = [[not hands_collide(a, b, self.params.hand_clearance_m) for b in in_object[second]]
+                 for a in in_object[first]]
+        lead = next((i for i, row in enumerate(clear) if any(row)), None)
+        if lead is None:
+            return candidates
+        order = [i for i in range(len(clear)) if i != lead]
+        ranked_first = [candidates[first][lead]] + [candidates[first][i] for i in order]
+        ranked_second = [g for g, ok in zip(candidates[second], clear[lead]) if ok] + \
+            [g for g, ok in zip(candidates[second], clear[lead]) if not ok]
+        return {first: ranked_first, second: ranked_second}
 
-    def _room(self, a: np.ndarray, b: np.ndarray, half_a: float, half_b: float, shift: np.ndarray) -> int:
-        """2: hands at a and b (object frame, fingers `half_*` from their TCPs) clear each other once
-        assembled; 1: only with b moved by `shift` (the pieces at the alignment gap); 0: neither."""
-        margin, halves = self.params.hand_clearance_m, (half_a, half_b)
-        if not hands_collide(a, b, margin, halves):
-            return 2
-        apart = b.copy()
-        apart[:3, 3] += shift
-        return 0 if hands_collide(a, apart, margin, halves) else 1
-
-    @staticmethod
-    def _spread(ranked: list[GraspPose], chosen: list[GraspPose], count: int,
+    def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose],
                 keep: Callable[[GraspPose], bool] | None = None) -> list[GraspPose]:
         """`chosen` extended by the `ranked` grasps (those `keep` accepts), no two within 1 cm and 20 deg,
-        up to `count`."""
+        up to n_candidates."""
         chosen = list(chosen)
         for grasp in ranked:
-            if len(chosen) >= count:
+            if len(chosen) >= self.params.n_candidates:
                 break
             if all(np.linalg.norm(grasp.X_WG[:3, 3] - g.X_WG[:3, 3]) > 0.01
                    or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen) and \

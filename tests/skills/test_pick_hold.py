@@ -1,6 +1,5 @@
-"""`pick`'s grip checks (skills/pick/skill.py): fingers that keep closing while the piece hangs in the grip
-after the lift are a slide, and that hand's grasp is refused; a grip that holds still passes. Fingers that
-close far inside the material seen between them folded the grasp (the piece turned between them)."""
+"""`pick`'s hold test after the lift (skills/pick/skill.py): fingers that keep closing while the piece hangs
+in the grip are a slide, and that hand's grasp is refused; a grip that holds still passes."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -33,14 +32,3 @@ def test_a_piece_sliding_in_the_grip_fails_the_hold_test_and_a_held_one_passes()
     slid = hold_test(0.005)  # 1.5 mm in the 0.3 s test
     assert list(slid) == ["right"] and "slid in the grip" in slid["right"], slid
     assert hold_test(0.0005) == {}  # 0.15 mm: the pads settling, not a slide
-
-
-def test_fingers_closing_far_inside_the_material_seen_between_them_fold_the_grasp():
-    robot = FakeController()
-    robot.tick()
-    robot.measured["left"] = replace(robot.measured["left"], gripper_width=0.008)
-    skill = PickSkill(PickParams(), fake_context(robot))
-    folded = skill._folded("left", 0.036)  # a shell pinched across 36 mm: the fingers ended on one wall
-    assert folded is not None and "turned between them" in folded, folded
-    assert skill._folded("left", 0.012) is None  # 4 mm less: the pads pressing into a 12 mm wall
-    assert skill._folded("left", None) is None  # nothing was seen between the pads: nothing to compare
