@@ -31,9 +31,6 @@ from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNER
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
-LINE_RADIUS_M = 0.003  # surface points this close to the finger line cross it
-FACE_INSET_M = 0.0025  # ... and this far inside the pressed faces lie between them (the faces' relief: ~1 mm)
-SOLID_SAMPLES = 20000  # surface points for the solid test: ~20 per crossing of the line
 
 
 class OracleParams(BaseModel):
@@ -52,19 +49,18 @@ class OracleParams(BaseModel):
                                "surface normals where the pads press (lower: the closing turns the piece)")
 
 
-def solid_between(surface_W: np.ndarray, X_WG: np.ndarray, span: tuple[float, float]) -> bool:
+def solid_between(mesh, X_WP: np.ndarray, X_WG: np.ndarray, span: tuple[float, float]) -> bool:
     """Whether the material the pads press (`span`: its y extent in the TCP frame) is one solid piece
     along the finger line, not two walls of a shell with a hollow between them: the closing fingers
     fold such a grasp (measured: a mug half pinched across its opening turned 78 deg in the hand and
-    closed on one wall). Solid: no surface (`surface_W`, dense world points) crosses the finger line
-    between the two faces the pads press. A span as thin as a wall is solid by construction."""
+    closed on one wall). A span as thin as a wall is solid by construction."""
     lo, hi = span
     if hi - lo <= THIN_WALL_M:
         return True
-    p = (surface_W - X_WG[:3, 3]) @ X_WG[:3, :3]
-    on_line = (np.abs(p[:, 0]) <= LINE_RADIUS_M) & (np.abs(p[:, 2]) <= LINE_RADIUS_M)
-    inside = on_line & (p[:, 1] > lo + FACE_INSET_M) & (p[:, 1] < hi - FACE_INSET_M)
-    return int(inside.sum()) < 3
+    ys = np.linspace(lo, hi, 7)[1:-1]
+    along = X_WG[:3, 3] + np.outer(ys, X_WG[:3, 1])  # world points on the finger line, between the pads
+    inside = mesh.contains((along - X_WP[:3, 3]) @ X_WP[:3, :3])
+    return bool(np.mean(inside) >= 0.6)
 
 
 def disassembly_direction(asset, n_dirs: int = 120) -> np.ndarray:
@@ -184,9 +180,8 @@ class OraclePolicy(Policy):
                                 "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
         spans = {id(g): span for _, g, span in scored}
-        dense = sample_surface(mesh, SOLID_SAMPLES, rng)[0] @ X_WP[:3, :3].T + X_WP[:3, 3]
         chosen = self._spread([g for _, g, _ in scored], [],
-                              lambda g: solid_between(dense, g.X_WG, spans[id(g)])) or \
+                              lambda g: solid_between(mesh, X_WP, g.X_WG, spans[id(g)])) or \
             self._spread([g for _, g, _ in scored], [])  # better a grasp across a hollow than none
         if len(chosen) < self.params.n_candidates and not relaxed:
             # Too few for pick to find a reachable one: after them, the best grasps that may meet the other hand.

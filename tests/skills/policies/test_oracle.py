@@ -37,8 +37,9 @@ def test_a_grasp_across_a_hollow_is_not_solid_a_wall_pinch_and_a_block_are():
     outer = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
     inner = trimesh.creation.box(extents=(0.05, 0.05, 0.06))
     shell = outer.difference(inner)  # a square tube, 5 mm walls: the hollow runs along z
-    tube = sample_surface(shell, 20000, np.random.default_rng(0))[0]
-    assert not solid_between(tube, _grasp_across_y(0.0), (-0.03, 0.03))  # both walls, the hollow between
-    assert solid_between(tube, _grasp_across_y(0.0), (0.025, 0.03))  # one wall, pinched
-    block = sample_surface(trimesh.creation.box(extents=(0.06, 0.06, 0.04)), 20000, np.random.default_rng(0))[0]
-    assert solid_between(block, _grasp_across_y(0.0), (-0.03, 0.03))
+    assert shell.is_watertight
+    X_WP = np.eye(4)
+    assert not solid_between(shell, X_WP, _grasp_across_y(0.0), (-0.03, 0.03))  # both walls, the hollow between
+    assert solid_between(shell, X_WP, _grasp_across_y(0.0), (0.025, 0.03))  # one wall, pinched
+    block = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    assert solid_between(block, X_WP, _grasp_across_y(0.0), (-0.03, 0.03))
