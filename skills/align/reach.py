@@ -12,6 +12,7 @@ from skills.align.targets import gripper_targets, piece_targets
 from skills.arm_clearance import chain_segments, clash
 from skills.context import SkillContext
 from skills.geometry import translated, turned_about
+from skills.hand import held_finger_half
 from skills.motion import solve_ik_within_limits
 
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
@@ -49,6 +50,19 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
     tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
     return clash(segments, tcps, held, clearance, finger_halves)
+
+
+def fingers_on_pieces(ctx: SkillContext, in_hand: dict[str, np.ndarray]) -> dict[str, float]:
+    """arm -> where its fingers hold its piece (`clash_at`'s finger_halves): measured on a held one, else
+    where they stop on the piece's shape (X_G_P from `in_hand`); open when neither is known."""
+    out = {}
+    for arm, X_GP in in_hand.items():
+        shape = ctx.task.imaginary_points.get(ctx.task.parts.get(arm))
+        if arm in ctx.task.grasped:
+            out[arm] = ctx.state(arm).gripper_width / 2
+        elif shape is not None:
+            out[arm] = held_finger_half(shape @ X_GP[:3, :3].T + X_GP[:3, 3])
+    return out
 
 
 # How well a set of grasps aligns at an alignment pose (`fit_at`), best first: nothing meets at the gap or

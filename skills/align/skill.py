@@ -31,8 +31,8 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
-from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses, fit_at,
-                                goals_at)
+from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
+                                fingers_on_pieces, fit_at, goals_at)
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
@@ -120,7 +120,7 @@ class AlignSkill(Skill):
         best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
         reachable = None
         clashes: dict[str, int] = {}
-        halves = {arm: ctx.state(arm).gripper_width / 2 for arm in ctx.arms}
+        halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
         for M, roll in alignment_poses(planned, direction):
             targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}

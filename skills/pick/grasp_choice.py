@@ -9,10 +9,10 @@ import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, FITS, MEETS, UNREACHABLE,
-                                alignment_fit)
+                                alignment_fit, fingers_on_pieces)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, held_finger_half
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -88,27 +88,15 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
 def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: dict[str, np.ndarray],
               poses: dict[str, np.ndarray]) -> int:
     """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
-    `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; CLEAR where a
-    pose is unknown)."""
-    parts, shape = ctx.task.parts, ctx.task.imaginary_points
+    `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; the best fit,
+    CLEAR_WIDE, where a pose is unknown: every set counts as clearing)."""
+    parts = ctx.task.parts
     if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
-        return CLEAR
+        return CLEAR_WIDE
     in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
-                         params.alignment_clearance_m, _finger_halves(ctx, in_hand, shape))
-
-
-def _finger_halves(ctx: SkillContext, in_hand: dict[str, np.ndarray], shape: dict[str, np.ndarray]) -> dict[str, float]:
-    """arm -> where its fingers will hold its piece: measured on a held one, else where they stop on the
-    piece's shape (X_G_P from `in_hand`)."""
-    parts, out = ctx.task.parts, {}
-    for arm, X_GP in in_hand.items():
-        if arm in ctx.task.grasped:
-            out[arm] = ctx.state(arm).gripper_width / 2
-        elif parts[arm] in shape:
-            out[arm] = held_finger_half(shape[parts[arm]] @ X_GP[:3, :3].T + X_GP[:3, 3])
-    return out
+                         params.alignment_clearance_m, fingers_on_pieces(ctx, in_hand))
 
 
 def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],
