@@ -213,14 +213,17 @@ def assembly_sweep(direction: np.ndarray, sign: float, length: float = SWEEP_M, 
 
 
 def clear_once_assembled(hand: np.ndarray, other_pieces: list[np.ndarray], other_hands: list[np.ndarray],
-                         sweep: np.ndarray, margin: float) -> bool:
+                         sweep: np.ndarray, margin: float, finger_half: float = FINGER_OPEN_HALF,
+                         other_halves: list[float] | None = None) -> bool:
     """Whether a hand (TCP pose in the unbroken object's frame, where it ends once the pieces are
     assembled) stays `margin` clear of the other pieces' points (same frame) at each of the `sweep`
     offsets (K, 3: where the hand is relative to them on the way in) and of the other hands (TCP poses)
-    where they end."""
+    where they end. `finger_half`, `other_halves`: where the fingers are (closed on the pieces they
+    hold; default open, which is wider than any hand holding a piece)."""
     for offset in sweep:
         X = hand.copy()
         X[:3, 3] = hand[:3, 3] + offset
-        if any(points_in_hand((points - X[:3, 3]) @ X[:3, :3], margin) for points in other_pieces):
+        if any(points_in_hand((points - X[:3, 3]) @ X[:3, :3], margin, finger_half) for points in other_pieces):
             return False
-    return not any(hands_collide(hand, other, margin) for other in other_hands)
+    halves = other_halves or [FINGER_OPEN_HALF] * len(other_hands)
+    return not any(hands_collide(hand, other, margin, (finger_half, half)) for other, half in zip(other_hands, halves))

@@ -12,7 +12,7 @@ from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WI
                                 alignment_fit, fingers_on_pieces)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
+from skills.hand import FINGER_OPEN_HALF, HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, held_finger_half
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -104,14 +104,27 @@ def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np
     """Whether `grasp` leaves room once the pieces are assembled: for the other hands (`partners`: arm
     -> its TCP pose, planned or held) and for the other pieces (assembly drives them towards this
     hand). Hands and pieces expressed in the unbroken object's frame (each piece's frame is that
-    frame, so this is where they will be once assembled) must not overlap."""
+    frame, so this is where they will be once assembled) must not overlap; each hand's fingers closed
+    on its piece, as they are then (open, the fingers of two hands holding small pieces side by side
+    would overlap where the closed ones do not)."""
     parts, shape = ctx.task.parts, ctx.task.imaginary_points
     if grasp.part not in poses or any(parts[other] not in poses for other in partners):
         return True
-    return clear_once_assembled(inverse(poses[grasp.part]) @ grasp.X_WG,
-                                [points for part, points in shape.items() if part != grasp.part],
-                                [inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()],
-                                _assembly_sweep(ctx, arm), HAND_CLEARANCE_M)
+    hand = inverse(poses[grasp.part]) @ grasp.X_WG
+    others = {other: inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()}
+    return clear_once_assembled(hand, [points for part, points in shape.items() if part != grasp.part],
+                                list(others.values()), _assembly_sweep(ctx, arm), HAND_CLEARANCE_M,
+                                _finger_half(ctx, arm, grasp.part, hand),
+                                [_finger_half(ctx, other, parts[other], X) for other, X in others.items()])
+
+
+def _finger_half(ctx: SkillContext, arm: str, part: str, hand: np.ndarray) -> float:
+    """Where `arm`'s fingers hold `part` with the hand at `hand` (object frame): as measured once
+    grasped, else where they stop on the piece's shape; open when neither is known."""
+    if arm in ctx.task.grasped and ctx.task.grasped[arm].part == part:
+        return ctx.state(arm).gripper_width / 2
+    points = ctx.task.imaginary_points.get(part)
+    return FINGER_OPEN_HALF if points is None else held_finger_half((points - hand[:3, 3]) @ hand[:3, :3])
 
 
 def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:

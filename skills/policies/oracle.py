@@ -27,10 +27,12 @@ from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.geometry import rotation_about, rotation_between, sample_surface, unit
 from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_HALF_X,
-                         PALM_HALF_Y, hands_collide, holds_without_pivot, points_in_hand, pregrasp_width)
+                         PALM_HALF_Y, hands_collide, held_finger_half, holds_without_pivot, points_in_hand,
+                         pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
+PAIR_POOL = 3  # grasps scored per arm, in multiples of n_candidates, among which to find pairs that clear
 
 
 class OracleParams(BaseModel):
@@ -117,8 +119,9 @@ class OraclePolicy(Policy):
         alignment[:3, 3] = [centre[0], 0.0, self.table_top_z + self.params.lift_m]
         d_world = rotation @ d_object
         surfaces = {name: sample_surface(self.asset.piece(name).mesh(), 3000, rng)[0] for name in names}
+        pool = PAIR_POOL * self.params.n_candidates
         candidates = {arm: self.grasp_candidates(arm, name, poses[name], alignment, sign * d_world,
-                                                 surfaces[other], rng)
+                                                 surfaces[other], rng, keep=pool)
                       for arm, name, other, sign in zip(arms, names, names[::-1], (1.0, -1.0))}
         candidates = self._pair(candidates, arms, {arm: poses[n] for arm, n in zip(arms, names)})
         return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
@@ -137,10 +140,12 @@ class OraclePolicy(Policy):
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
                          motion: np.ndarray, other: np.ndarray, rng: np.random.Generator,
-                         relaxed: bool = False) -> list[GraspPose]:
-        """Scored grasps of `part` (at X_WP) for `arm`, best first. `motion`: the world direction the piece
-        moves to assemble, at the alignment pose; `other`: the other piece's surface points (object frame).
-        `relaxed` (when nothing passes): the hand may cross the plane between the pieces."""
+                         relaxed: bool = False, keep: int | None = None) -> list[GraspPose]:
+        """Up to `keep` (default n_candidates) scored grasps of `part` (at X_WP) for `arm`, best first.
+        `motion`: the world direction the piece moves to assemble, at the alignment pose; `other`: the
+        other piece's surface points (object frame). `relaxed` (when nothing passes): the hand may cross
+        the plane between the pieces."""
+        keep = keep or self.params.n_candidates
         piece = self.asset.piece(part)
         mesh = piece.mesh()
         cloud, cloud_normals = sample_surface(mesh, 3000, rng)
@@ -174,47 +179,53 @@ class OraclePolicy(Policy):
                             score, span = scored_span
                             scored.append((score, GraspPose(part, X, contact, score), span))
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
-            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True)
+            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True, keep=keep)
         if not scored:
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")
         scored.sort(key=lambda s: -s[0])
         spans = {id(g): span for _, g, span in scored}
-        chosen = self._spread([g for _, g, _ in scored], [],
+        chosen = self._spread([g for _, g, _ in scored], [], keep,
                               lambda g: solid_between(mesh, X_WP, g.X_WG, spans[id(g)])) or \
-            self._spread([g for _, g, _ in scored], [])  # better a grasp across a hollow than none
-        if len(chosen) < self.params.n_candidates and not relaxed:
+            self._spread([g for _, g, _ in scored], [], keep)  # better a grasp across a hollow than none
+        if len(chosen) < keep and not relaxed:
             # Too few for pick to find a reachable one: after them, the best grasps that may meet the other hand.
             chosen = self._spread(self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng,
-                                                        relaxed=True), chosen)
+                                                        relaxed=True, keep=keep), chosen, keep)
         return chosen
 
     def _pair(self, candidates: dict[str, list[GraspPose]], arms: tuple[str, str],
               pieces: dict[str, np.ndarray]) -> dict[str, list[GraspPose]]:
-        """Reorder the candidates so the first of each arm's list go together: once assembled, the two
-        hands must not overlap (their relative pose is fixed by the grasps alone, so no alignment pose can
-        cure a clash). The first arm's best grasp with a compatible partner leads; the second arm's grasps
-        that clear it come first, in score order."""
+        """The first n_candidates of each arm's list, the grasps that go together first: once assembled,
+        the two hands (their fingers closed on the pieces) must not overlap; their relative pose is fixed
+        by the grasps alone, so no alignment pose can cure a clash. Pairs come in the order of their
+        grasps' ranks summed; the grasps in no clear pair follow, in score order."""
+        n = self.params.n_candidates
         in_object = {arm: [np.linalg.inv(pieces[arm]) @ g.X_WG for g in candidates[arm]] for arm in arms}
+        halves = {arm: [held_finger_half((self._points(g.part) - X[:3, 3]) @ X[:3, :3])
+                        for g, X in zip(candidates[arm], in_object[arm])] for arm in arms}
         first, second = arms
-        clear = [[not hands_collide(a, b, self.params.hand_clearance_m) for b in in_object[second]]
-                 for a in in_object[first]]
-        lead = next((i for i, row in enumerate(clear) if any(row)), None)
-        if lead is None:
-            return candidates
-        order = [i for i in range(len(clear)) if i != lead]
-        ranked_first = [candidates[first][lead]] + [candidates[first][i] for i in order]
-        ranked_second = [g for g, ok in zip(candidates[second], clear[lead]) if ok] + \
-            [g for g, ok in zip(candidates[second], clear[lead]) if not ok]
-        return {first: ranked_first, second: ranked_second}
+        pairs = sorted(((i, j) for i, (a, ha) in enumerate(zip(in_object[first], halves[first]))
+                        for j, (b, hb) in enumerate(zip(in_object[second], halves[second]))
+                        if not hands_collide(a, b, self.params.hand_clearance_m, (ha, hb))), key=sum)
+        out = {}
+        for k, arm in enumerate(arms):
+            order = list(dict.fromkeys([pair[k] for pair in pairs] + list(range(len(candidates[arm])))))
+            out[arm] = [candidates[arm][i] for i in order[:n]]
+        return out
 
-    def _spread(self, ranked: list[GraspPose], chosen: list[GraspPose],
+    def _points(self, part: str) -> np.ndarray:
+        """The piece's mesh vertices (object frame): enough to tell where the fingers stop on it."""
+        return np.asarray(self.asset.piece(part).mesh().vertices, dtype=float)
+
+    @staticmethod
+    def _spread(ranked: list[GraspPose], chosen: list[GraspPose], count: int,
                 keep: Callable[[GraspPose], bool] | None = None) -> list[GraspPose]:
         """`chosen` extended by the `ranked` grasps (those `keep` accepts), no two within 1 cm and 20 deg,
-        up to n_candidates."""
+        up to `count`."""
         chosen = list(chosen)
         for grasp in ranked:
-            if len(chosen) >= self.params.n_candidates:
+            if len(chosen) >= count:
                 break
             if all(np.linalg.norm(grasp.X_WG[:3, 3] - g.X_WG[:3, 3]) > 0.01
                    or grasp.approach @ g.approach < np.cos(np.radians(20)) for g in chosen) and \

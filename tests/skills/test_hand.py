@@ -66,6 +66,22 @@ def test_a_hand_is_clear_once_assembled_only_if_the_other_piece_never_passes_thr
     assert not clear_once_assembled(hand, [other], [beside], np.zeros((1, 3)), 0.005)
 
 
+def _head_on(y: float) -> np.ndarray:
+    """A hand at (0, y, 0) approaching along -z: facing a hand at the origin that approaches along +z."""
+    X = np.diag([1.0, -1.0, -1.0, 1.0])
+    X[1, 3] = y
+    return X
+
+
+def test_hands_holding_small_pieces_clear_where_open_ones_would_meet():
+    a, b = np.eye(4), _head_on(0.1)  # fingertips side by side, 10 cm apart along the finger line
+    assert hands_collide(a, b), "open, the fingers reach 6.6 cm to each side"
+    assert not hands_collide(a, b, 0.005, (0.01, 0.01)), "closed on 2 cm pieces: 2.8 cm between the fingers"
+    assert not clear_once_assembled(a, [], [b], np.zeros((1, 3)), 0.005)
+    assert clear_once_assembled(a, [], [b], np.zeros((1, 3)), 0.005, finger_half=0.01, other_halves=[0.01])
+    assert not clear_once_assembled(a, [], [b], np.zeros((1, 3)), 0.005, finger_half=0.01, other_halves=[0.04])
+
+
 def test_the_batched_checks_are_those_of_each_set_alone():
     rng = np.random.default_rng(3)
     sets = [_wall(-0.015), _wall(0.002), _wall(-0.015, slant=0.3), np.array([[0.0, 0.0, 0.2]]), np.zeros((0, 3)),

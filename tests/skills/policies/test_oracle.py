@@ -1,10 +1,12 @@
-"""The oracle's squeeze measure: pads on faces normal to the finger line score 1, on slanted faces less
-(the closing fingers would turn the piece there)."""
+"""The oracle's grasp measures: the squeeze (pads on faces normal to the finger line score 1, on slanted
+faces less: the closing fingers would turn the piece there), the solid test, and the pairing of the two
+arms' grasps (hands that clear each other once assembled first)."""
 from __future__ import annotations
 
 import numpy as np
 import trimesh
 
+from models.plan import GraspPose
 from skills.geometry import sample_surface
 from skills.policies.oracle import OraclePolicy, solid_between
 
@@ -43,3 +45,39 @@ def test_a_grasp_across_a_hollow_is_not_solid_a_wall_pinch_and_a_block_are():
     assert solid_between(shell, X_WP, _grasp_across_y(0.0), (0.025, 0.03))  # one wall, pinched
     block = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
     assert solid_between(block, X_WP, _grasp_across_y(0.0), (-0.03, 0.03))
+
+
+class _Cubes:
+    """An asset of two 2 cm cubes, piece_0 at the object's origin and piece_1 10 cm along y."""
+
+    class _Piece:
+        def __init__(self, y: float) -> None:
+            self._mesh = trimesh.creation.box(extents=(0.02, 0.02, 0.02)).subdivide().subdivide()
+            self._mesh.apply_translation([0.0, y, 0.0])
+
+        def mesh(self) -> trimesh.Trimesh:
+            return self._mesh
+
+    def __init__(self) -> None:
+        self._pieces = {"piece_0": self._Piece(0.0), "piece_1": self._Piece(0.1)}
+
+    def piece(self, name: str):
+        return self._pieces[name]
+
+
+def _hand(y: float, head_on: bool) -> np.ndarray:
+    X = np.diag([1.0, -1.0, -1.0, 1.0]) if head_on else np.eye(4)
+    X[1, 3] = y
+    return X
+
+
+def test_the_grasps_that_clear_each_other_once_assembled_lead_both_lists():
+    """Left's first grasp (5 cm off its cube: the fingers find nothing and stay open) meets every right
+    grasp; right's first likewise meets every left grasp. Left's second and right's second, each closed
+    on its cube, are 2.8 cm apart: that pair leads."""
+    at = {"left": ("piece_0", (0.05, 0.0), False), "right": ("piece_1", (0.05, 0.1), True)}
+    grasps = {arm: [GraspPose(part, _hand(y, head_on), np.zeros(3)) for y in ys] for arm, (part, ys, head_on) in at.items()}
+    oracle = OraclePolicy(truth=None, asset=_Cubes())
+    paired = oracle._pair(grasps, ("left", "right"), {"left": np.eye(4), "right": np.eye(4)})
+    assert [g.X_WG[1, 3] for g in paired["left"]] == [0.0, 0.05]
+    assert [g.X_WG[1, 3] for g in paired["right"]] == [0.1, 0.05]
