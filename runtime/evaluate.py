@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from runtime.review.report import write_report
+from runtime.review.report import wilson, write_report
 
 SPLIT_CHOICES = ("novel_instances", "novel_categories", "train")
 CSV_FIELDS = ["seed", "category", "instance", "status", "failed_state", "failed_phase", "reason", "delta_p_m",
@@ -104,8 +104,10 @@ def summarise(rows: list[dict]) -> dict:
                 "succeeded": sum(r["status"] == "succeeded" for r in group), "failed_phases": failures(group)}
 
     walls = sorted(r["wall_time"] for r in rows)
+    intervals = {metric: wilson(sum(bool(r[metric]) for r in rows), len(rows))
+                 for metric in ("success_paper", "success_strict")}
     return {"overall": rates(rows), "categories": {c: rates(g) for c, g in sorted(by_category.items())},
-            "failed_phases": failures(rows),
+            "failed_phases": failures(rows), "intervals_95": {k: list(v) for k, v in intervals.items()},
             "wall_time_median_s": walls[len(walls) // 2] if walls else None}
 
 
@@ -123,6 +125,9 @@ def format_table(summary: dict) -> str:
         failed = ", ".join(f"{k} {v}" for k, v in sorted(r["failed_phases"].items())) or "-"
         lines.append(f"{name:<18}{r['episodes']:>9}{100 * r['success_paper']:>8.1f}%{100 * r['success_strict']:>8.1f}%"
                      f"{r['succeeded']:>11}  {failed}")
+    if "intervals_95" in summary:
+        ci = {k: f"{100 * lo:.1f}-{100 * hi:.1f}%" for k, (lo, hi) in summary["intervals_95"].items()}
+        lines.append(f"95 % interval of ALL (Wilson): paper {ci['success_paper']}, strict {ci['success_strict']}")
     lines.append("")
     lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
                                          or "none"))

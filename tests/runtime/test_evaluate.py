@@ -37,8 +37,10 @@ def test_summary_table_and_result_files(tmp_path):
     assert summary["failed_phases"] == {"pick": 1, "assemble": 1}
     for r in [*summary["categories"].values(), summary["overall"]]:  # every episode accounted for
         assert r["succeeded"] + sum(r["failed_phases"].values()) == r["episodes"]
+    assert summary["intervals_95"]["success_paper"][0] < 0.5 < summary["intervals_95"]["success_paper"][1]
     table = format_table(summary)
     assert "Mug" in table and " 50.0%" in table and "25.0%" in table and "pick: 1" in table
+    assert "95 % interval of ALL (Wilson): paper 15.0-85.0%" in table
     write_results(tmp_path, rows, summary)
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["summary"]["overall"]["episodes"] == 4 and len(saved["episodes"]) == 4
