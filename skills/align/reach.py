@@ -12,7 +12,7 @@ from skills.align.targets import gripper_targets, piece_targets
 from skills.arm_clearance import chain_segments, clash
 from skills.context import SkillContext
 from skills.geometry import translated, turned_about
-from skills.hand import held_finger_half
+from skills.hand import FINGER_OPEN_HALF, held_finger_half
 from skills.motion import solve_ik_within_limits
 
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
@@ -52,17 +52,18 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     return clash(segments, tcps, held, clearance, finger_halves)
 
 
+def finger_half(ctx: SkillContext, arm: str, X_GP: np.ndarray) -> float:
+    """Where `arm`'s fingers hold its piece (X_G_P: the piece in the hand): measured on a held one, else
+    where they stop on the piece's shape; open when neither is known."""
+    if arm in ctx.task.grasped:
+        return ctx.state(arm).gripper_width / 2
+    shape = ctx.task.imaginary_points.get(ctx.task.parts.get(arm))
+    return FINGER_OPEN_HALF if shape is None else held_finger_half(shape @ X_GP[:3, :3].T + X_GP[:3, 3])
+
+
 def fingers_on_pieces(ctx: SkillContext, in_hand: dict[str, np.ndarray]) -> dict[str, float]:
-    """arm -> where its fingers hold its piece (`clash_at`'s finger_halves): measured on a held one, else
-    where they stop on the piece's shape (X_G_P from `in_hand`); open when neither is known."""
-    out = {}
-    for arm, X_GP in in_hand.items():
-        shape = ctx.task.imaginary_points.get(ctx.task.parts.get(arm))
-        if arm in ctx.task.grasped:
-            out[arm] = ctx.state(arm).gripper_width / 2
-        elif shape is not None:
-            out[arm] = held_finger_half(shape @ X_GP[:3, :3].T + X_GP[:3, 3])
-    return out
+    """arm -> where its fingers hold its piece (`clash_at`'s finger_halves; `finger_half` of each)."""
+    return {arm: finger_half(ctx, arm, X_GP) for arm, X_GP in in_hand.items()}
 
 
 # How well a set of grasps aligns at an alignment pose (`fit_at`), best first: nothing meets at the gap or

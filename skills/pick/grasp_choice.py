@@ -9,10 +9,10 @@ import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, FITS, MEETS, UNREACHABLE,
-                                alignment_fit, fingers_on_pieces)
+                                alignment_fit, finger_half, fingers_on_pieces)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import FINGER_OPEN_HALF, HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, held_finger_half
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -114,17 +114,8 @@ def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np
     others = {other: inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()}
     return clear_once_assembled(hand, [points for part, points in shape.items() if part != grasp.part],
                                 list(others.values()), _assembly_sweep(ctx, arm), HAND_CLEARANCE_M,
-                                _finger_half(ctx, arm, grasp.part, hand),
-                                [_finger_half(ctx, other, parts[other], X) for other, X in others.items()])
-
-
-def _finger_half(ctx: SkillContext, arm: str, part: str, hand: np.ndarray) -> float:
-    """Where `arm`'s fingers hold `part` with the hand at `hand` (object frame): as measured once
-    grasped, else where they stop on the piece's shape; open when neither is known."""
-    if arm in ctx.task.grasped and ctx.task.grasped[arm].part == part:
-        return ctx.state(arm).gripper_width / 2
-    points = ctx.task.imaginary_points.get(part)
-    return FINGER_OPEN_HALF if points is None else held_finger_half((points - hand[:3, 3]) @ hand[:3, :3])
+                                finger_half(ctx, arm, inverse(hand)),
+                                [finger_half(ctx, other, inverse(X)) for other, X in others.items()])
 
 
 def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:

@@ -202,7 +202,9 @@ class OraclePolicy(Policy):
         grasps' ranks summed; the grasps in no clear pair follow, in score order."""
         n = self.params.n_candidates
         in_object = {arm: [np.linalg.inv(pieces[arm]) @ g.X_WG for g in candidates[arm]] for arm in arms}
-        halves = {arm: [held_finger_half((self._points(g.part) - X[:3, 3]) @ X[:3, :3])
+        points = {part: np.asarray(self.asset.piece(part).mesh().vertices, dtype=float)  # where the fingers stop
+                  for part in {g.part for arm in arms for g in candidates[arm]}}
+        halves = {arm: [held_finger_half((points[g.part] - X[:3, 3]) @ X[:3, :3])
                         for g, X in zip(candidates[arm], in_object[arm])] for arm in arms}
         first, second = arms
         pairs = sorted(((i, j) for i, (a, ha) in enumerate(zip(in_object[first], halves[first]))
@@ -213,10 +215,6 @@ class OraclePolicy(Policy):
             order = list(dict.fromkeys([pair[k] for pair in pairs] + list(range(len(candidates[arm])))))
             out[arm] = [candidates[arm][i] for i in order[:n]]
         return out
-
-    def _points(self, part: str) -> np.ndarray:
-        """The piece's mesh vertices (object frame): enough to tell where the fingers stop on it."""
-        return np.asarray(self.asset.piece(part).mesh().vertices, dtype=float)
 
     @staticmethod
     def _spread(ranked: list[GraspPose], chosen: list[GraspPose], count: int,
