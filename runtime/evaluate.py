@@ -1,7 +1,7 @@
 """`runtime eval robot.yaml --episodes N --split novel_instances|novel_categories|train [--out DIR]`:
-N seeded episodes spread over the split's categories (round robin; instance k of a category is its k-th
-instance in the split), run in worker processes (spawn; each builds its own backend) or, with `--ray
-ADDRESS|auto|local`, as Ray tasks (runtime/episode_pool.py), with a progress bar.
+N seeded episodes spread over the split's categories (only its bottles for the cap task; round robin; instance k
+of a category is its k-th instance in the split), run in worker processes (spawn; each builds its own backend)
+or, with `--ray ADDRESS|auto|local`, as Ray tasks (runtime/episode_pool.py), with a progress bar.
 Prints a per-category table of both success metrics (like the paper's Table 1) and a per-phase failure
 breakdown; writes `results.json` ({"episodes": [...], "summary": ...}), `results.csv` and `report.html`
 (runtime/review/report.py)."""
@@ -30,11 +30,14 @@ class EpisodeSpec:
     instance: int
 
 
-def episode_specs(split: str, episodes: int, base_seed: int = 0) -> list[EpisodeSpec]:
-    from objects.categories import NOVEL_CATEGORIES, TRAIN_CATEGORIES
+def episode_specs(split: str, episodes: int, base_seed: int = 0, variant: str = "fractured") -> list[EpisodeSpec]:
+    """The split's categories in turn; for the cap task (objects variant `bottle_cap`) only its bottles."""
+    from objects.categories import BOTTLE_CATEGORIES, NOVEL_CATEGORIES, TRAIN_CATEGORIES
     from objects.split import instances_in_split
 
     categories = NOVEL_CATEGORIES if split == "novel_categories" else TRAIN_CATEGORIES
+    if variant == "bottle_cap":
+        categories = tuple(c for c in categories if c in BOTTLE_CATEGORIES)
     per_category = -(-episodes // len(categories))
     instances = {c: instances_in_split(c, split, per_category) for c in categories}
     specs = []
@@ -157,7 +160,9 @@ def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out:
 
     from runtime.episode_pool import default_workers, run_unordered
 
-    specs = episode_specs(split, episodes)
+    from runtime.config import load_config
+
+    specs = episode_specs(split, episodes, variant=load_config(config, overrides).scene.object.variant)
     jobs = [(str(config), list(overrides), s, str(Path(out).resolve() / "episodes")) for s in specs]
     rows: list[dict] = []
     t0 = time.perf_counter()

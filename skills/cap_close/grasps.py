@@ -20,15 +20,22 @@ def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upri
     way, each also with the hand flipped about its approach. `table`: the table top's height."""
     height = shape.top[2] - table
     z, r = shape.profile[:, 0], shape.profile[:, 1]
-    # where the pads (~2 cm tall) squeeze a straight wall: a taper would push the bottle round the grip
-    straight = np.array([np.ptp(r[np.abs(z - zi) <= PAD_HALF_HEIGHT_M]) <= p.max_taper_m for zi in z])
-    z_ok = (r <= p.max_grasp_radius_m) & (z >= table + p.bottle_min_grasp_z_m) \
-        & (z <= shape.top[2] - p.neck_keepout_m) & straight
-    if not z_ok.any():
+    low, high = table + p.bottle_min_grasp_z_m, shape.top[2] - p.neck_keepout_m
+    # the heights between the table clearance and the neck: the profile's, and the interval's ends (the
+    # profile's slices are ~6 mm apart, a short bottle's interval may lie between two of them)
+    heights = np.unique(np.r_[z[(z >= low) & (z <= high)], [low, high] if low <= high else []])
+
+    def holds(zi: float) -> bool:
+        """The pads (~2 cm tall) squeeze a straight wall narrow enough: a taper would push the bottle round
+        the grip."""
+        under = r[np.abs(z - zi) <= PAD_HALF_HEIGHT_M]
+        return len(under) > 0 and np.ptp(under) <= p.max_taper_m and under.max() <= p.max_grasp_radius_m
+
+    candidates = [float(zi) for zi in heights if holds(zi)]
+    if not candidates:
         raise PlanningError(f"no straight part of the bottle's body narrower than max_grasp_radius_m "
                             f"{p.max_grasp_radius_m * 1000:.0f} mm between the table clearance and the neck")
-    candidates = z[z_ok]
-    z = float(candidates[np.argmin(np.abs(candidates - (table + p.bottle_grasp_height * height)))])
+    z = min(candidates, key=lambda zi: abs(zi - (table + p.bottle_grasp_height * height)))
     centre = shape.point_at(z)
     towards = np.arctan2(*(centre[:2] - base[:2])[::-1])
     out = []

@@ -31,11 +31,12 @@ class HeuristicCapClose(CapCloseSkill):
     def verdict(self, arm: str, neck: Upright) -> Result:
         _, cap = self.pieces()
         try:
-            seen = cap_from_cloud(self._observe().parts[cap].points, neck.bottom_z)
+            seen = cap_from_cloud(self._observe().parts[cap].points, neck.bottom_z, axis=neck.axis)
         except (PlanningError, KeyError) as exc:
             return Result.fail(f"checking the cap: {exc}")
-        axial = float((seen.top - neck.top) @ neck.axis) - SEATED_TOP_ABOVE_RIM_M
-        radial = float(np.linalg.norm(seen.top[:2] - neck.top[:2]))
+        offset = seen.top - neck.top
+        axial = float(offset @ neck.axis) - SEATED_TOP_ABOVE_RIM_M
+        radial = float(np.linalg.norm(offset - (offset @ neck.axis) * neck.axis))
         text = f"cap top {axial * 1000:+.1f} mm from seated, {radial * 1000:.1f} mm off the neck axis (camera)"
         self.ctx.recorder.scalars("/task/cap_close/seat_error_mm", [1000 * axial, 1000 * radial])  # runtime review
         if abs(axial) <= self.params.seated_tol_m and radial <= 0.005:

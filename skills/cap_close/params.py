@@ -12,12 +12,16 @@ class CapCloseParams(SkillParams):
     meet_xy: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
     bottle_lift_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
     set_down: bool = True  # stand the carried bottle back on the table (keep holding it) for the insertion
-    carry_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
+    carry_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3  # joint moves with pieces held (fraction)
+    carry_mps: Annotated[float, Field(gt=0.0, le=0.5)] = 0.15  # the bottle's straight carry to meet_xy (TCP m/s)
     bottle_grasp_height: Annotated[float, Field(gt=0.1, lt=0.9)] = 0.45  # of the bottle's height, preferred
-    bottle_min_grasp_z_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.05  # above the table (palm clearance)
+    # above the table: the palm's lower edge ~3 cm below the TCP clears it (at 4 cm link6 touches it)
+    bottle_min_grasp_z_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.045
     max_grasp_radius_m: Annotated[float, Field(gt=0.01, le=0.04)] = 0.036
     max_taper_m: Annotated[float, Field(gt=0.0, le=0.02)] = 0.002  # radius change along the pads
-    neck_keepout_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.05  # grasp at least this far below the rim
+    # grasp at least this far below the rim: the seated cap's fingertips reach ~16 mm below it, the bottle's
+    # fingers ~1 cm above the grasp (5 cm left no grasp on a third of the pill bottles)
+    neck_keepout_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
     cap_grip_below_top_m: Annotated[float, Field(ge=0.0, le=0.03)] = 0.008
     pregrasp_m: Annotated[float, Field(ge=0.03, le=0.3)] = 0.10
     grasp_force_n: GripperForceN = 60.0

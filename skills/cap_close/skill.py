@@ -1,8 +1,9 @@
 """`cap_close`: close a bottle with its cap (objects variant `bottle_cap`: piece_0 the bottle, piece_1 the cap).
 
 Phases, in one skill: (1) both arms pick at once: the arm nearer the bottle grasps its body from the
-side, the other arm grasps the cap from above; (2) the bottle arm lifts the bottle `bottle_lift_m` and
-carries it upright to `meet_xy`, the cap arm waits above; (3) the neck is measured in the hand; (4) the
+side, the other arm grasps the cap from above; (2) the cap arm takes the cap `hover_m` above `meet_xy`,
+then the bottle arm lifts the bottle `bottle_lift_m` and carries it upright along a straight line to
+`meet_xy`, under the cap, and stands it on the table there; (3) the neck is measured in the hand; (4) the
 cap arm brings the cap `approach_m` above the neck with the cap's axis along the neck's, lowers it at
 `insert_speed_mps` until contact is felt (the external torque estimate or the TCP lagging its goal) or
 the planned depth is reached, opens, backs off and presses the cap down with the closed fingertips.
@@ -36,13 +37,17 @@ from skills.cap_close.grasps import YAWS_DEG, bottle_grasps, cap_grasps
 from skills.cap_close.insertion import descend, release_and_press, spiral
 from skills.cap_close.params import CapCloseParams
 from skills.cap_close.upright import SEATED_TOP_ABOVE_RIM_M, Upright
-from skills.geometry import inverse, turn_about_z
-from skills.motion import close_grippers, hold_where_measured, move_grippers, move_until_blocked, solve_ik_within_limits
+from skills.geometry import interpolated, inverse, turn_about_z
+from skills.motion import (Reaction, close_grippers, hold_where_measured, move_grippers, move_until_blocked,
+                           solve_ik_within_limits, stream_tcp)
 
 ARM_LINKS_OVER_TABLE = ("panda_link3", "panda_link4", "panda_link5", "panda_link6")  # link7 sits at the TCP's height
 LINK_TABLE_CLEARANCE_M = 0.1  # their origins this far above the table (the wrist's links are ~8 cm across)
 SET_DOWN_EXTRA_M = 0.005  # set-down goal below the table contact: blocked there, then held
 SEARCH_BACKOFF_M = 0.003  # a blocked probe backs up this far before the next
+MAX_JOINT_STEP_RAD = 1.0  # a pick's via -> pre-grasp -> grasp moves stay this close in every joint
+CARRY_REPLAN_S = 0.02  # the carry's line is re-solved this often
+CARRY_GRACE_S = 2.0  # past its planned duration a carry that has not arrived was held back
 
 
 class CapCloseSkill(Skill):
@@ -128,8 +133,8 @@ class CapCloseSkill(Skill):
                     via = pre.copy()
                     via[2, 3] = max(pre[2, 3], shape.top[2] + 0.08)
                     q_via = self._ik_clear(arm, via, None)
-                    q_pre = None if q_via is None else self._ik_clear(arm, pre, q_via)
-                    q_grasp = None if q_pre is None else self._ik_clear(arm, X, q_pre)
+                    q_pre = None if q_via is None else self._ik_clear(arm, pre, q_via, near=True)
+                    q_grasp = None if q_pre is None else self._ik_clear(arm, X, q_pre, near=True)
                     if q_grasp is not None and (role == "cap" or self._carried(arm, X, shape, q_grasp) is not None):
                         plans[role] = (X, q_via, q_pre, q_grasp, shape)
                         break
@@ -180,11 +185,13 @@ class CapCloseSkill(Skill):
         goal[:3, 3] += np.r_[np.asarray(p.meet_xy) - shape.top[:2], p.bottle_lift_m]
         return self._ik_clear(arm, goal, seed)
 
-    def _ik_clear(self, arm: str, X: np.ndarray, seed: np.ndarray | None) -> np.ndarray | None:
+    def _ik_clear(self, arm: str, X: np.ndarray, seed: np.ndarray | None, near: bool = False) -> np.ndarray | None:
         """IK within the limits whose wrist and forearm stay clear of the table (low side grasps can put
-        the elbow or wrist into it; the kinematics know no obstacles)."""
+        the elbow or wrist into it; the kinematics know no obstacles). `near`: also within
+        MAX_JOINT_STEP_RAD of `seed` on every joint, so the joint move there from `seed` is the short
+        motion it looks like (another IK branch would swing the wrist through the table on the way)."""
         q = solve_ik_within_limits(self.ctx, arm, X, seed)
-        if q is None:
+        if q is None or (near and seed is not None and float(np.max(np.abs(q - seed))) > MAX_JOINT_STEP_RAD):
             return None
         table = self.ctx.cfg.scene.table.top_z
         links = self.ctx.kinematics.link_poses(arm, q)
@@ -208,8 +215,12 @@ class CapCloseSkill(Skill):
         wait = self._cap_goal(c_arm, Upright(rim, np.array([0.0, 0.0, 1.0]), 0.0, np.zeros((0, 2))), X_GK, p.hover_m)
         if wait is None:
             return f"no IK solution for {c_arm} to hold the cap {p.hover_m} m above the neck"
-        if not (yield from move_until_blocked(ctx, {b_arm: q_b, c_arm: wait[1]}, p.carry_speed)):
-            return "an arm was held back on its way to the meeting point"
+        # the cap first: a joint move, whose path could cross the carried bottle's; then the bottle below it
+        if not (yield from move_until_blocked(ctx, {c_arm: wait[1]}, p.carry_speed)):
+            return f"{c_arm} was held back on its way above the meeting point"
+        why = yield from self._carry(b_arm, X_WG, bottle_goal)
+        if why:
+            return why
         if p.set_down:  # back on the table, still held: the table carries the push of the insertion
             down = bottle_goal.copy()
             down[2, 3] -= p.bottle_lift_m + SET_DOWN_EXTRA_M
@@ -222,17 +233,44 @@ class CapCloseSkill(Skill):
         yield from ctx.wait(p.settle_s)
         return ""
 
-    def _cap_goal(self, arm: str, neck: Upright, X_GK: np.ndarray, height: float,
-                  seed: np.ndarray | None = None, precise: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
-        """(X_WG, q) that put the cap's top `height` above its seated place on `neck`, its axis along the
-        neck's; the first turn about the axis with an IK solution (the bottle's own turn first, where known)."""
+    def _carry(self, arm: str, start: np.ndarray, goal: np.ndarray) -> Generator[None, None, str]:
+        """Carry the lifted bottle along the straight line from `start` to `goal` (TCP poses) at carry_mps:
+        a joint-space move between them sags by centimetres mid-way, enough for the bottle's foot to strike
+        the table and turn it in the hand."""
+        ctx, p = self.ctx, self.params
+        duration = max(float(np.linalg.norm(goal[:3, 3] - start[:3, 3])) / p.carry_mps, 0.1)
+
+        def along(elapsed_s: float) -> float:
+            s = min(elapsed_s / duration, 1.0)
+            return s * s * (3.0 - 2.0 * s)  # smoothstep: starts and stops at rest
+
+        def arrived(elapsed_s: float) -> str:
+            return "arrived" if elapsed_s >= duration and ctx.arrived(arm, 5e-3) else ""
+
+        def overdue(elapsed_s: float) -> str:
+            return f"{arm} was held back carrying the bottle" if elapsed_s > duration + CARRY_GRACE_S else ""
+
+        def unreachable(_stuck: list[str], elapsed_s: float) -> str:
+            return f"no IK solution for {arm} carrying the bottle past {along(elapsed_s):.0%} of the way"
+
+        why = yield from stream_tcp(ctx, [arm], lambda elapsed_s: {arm: interpolated(start, goal, along(elapsed_s))},
+                                    CARRY_REPLAN_S, [], [Reaction(arrived), Reaction(overdue)], unreachable,
+                                    accel=float(np.sqrt(p.carry_speed)))
+        return "" if why == "arrived" else why
+
+    def _cap_goal(self, arm: str, neck: Upright, X_GK: np.ndarray, height: float, seed: np.ndarray | None = None,
+                  precise: bool = False, yaws_deg: tuple[float, ...] = YAWS_DEG
+                  ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """(X_WG, q, yaw) that put the cap's top `height` above its seated place on `neck`, its axis along
+        the neck's: the first turn about the axis (of `yaws_deg`; the bottle's own turn first, where known)
+        with an IK solution."""
         seated = neck.frame()
         seated[:3, 3] = neck.top + neck.axis * (SEATED_TOP_ABOVE_RIM_M + height)
-        for yaw in np.radians(YAWS_DEG):
-            X_WG = seated @ turn_about_z(yaw) @ inverse(X_GK)
+        for yaw in yaws_deg:
+            X_WG = seated @ turn_about_z(np.radians(yaw)) @ inverse(X_GK)
             q = solve_ik_within_limits(self.ctx, arm, X_WG, seed, precise)
             if q is not None:
-                return X_WG, q
+                return X_WG, q, yaw
         return None
 
     # -- phase 3: insertion -----------------------------------------------------------------------------
@@ -242,13 +280,13 @@ class CapCloseSkill(Skill):
         above = self._cap_goal(arm, neck, X_GK, p.approach_m, precise=True)
         if above is None:
             return Result.fail(f"no IK solution for {arm} with the cap {p.approach_m} m above the neck")
-        X_above, q_above = above
+        X_above, q_above, yaw = above
         if not (yield from move_until_blocked(ctx, {arm: q_above}, p.speed)):
             return Result.fail(f"{arm} was held back on its way above the neck")
         yield from ctx.wait(p.settle_s)
         # correct the tracking error the encoders show (the controller's steady-state offset)
         X_GK = self.measure_in_hand("cap", arm, X_GK_at_grasp)
-        above = self._cap_goal(arm, neck, X_GK, p.approach_m, q_above, precise=True)
+        above = self._cap_goal(arm, neck, X_GK, p.approach_m, q_above, precise=True, yaws_deg=(yaw,))  # same turn
         X_above = above[0] if above else X_above
         offset = X_above[:3, 3] - ctx.tcp_pose(arm)[:3, 3]
         ctx.log(f"cap_close: tracking error above the neck {np.round(offset * 1000, 2).tolist()} mm")

@@ -68,16 +68,22 @@ def bottle_from_cloud(points: np.ndarray, slice_m: float = 0.006, min_points: in
     return Upright(top, axis, z_low, np.c_[z, radii])
 
 
-def cap_from_cloud(points: np.ndarray, table_z: float, disc_m: float = 0.002) -> Upright:
+def cap_from_cloud(points: np.ndarray, table_z: float, disc_m: float = 0.002,
+                   axis: np.ndarray | None = None) -> Upright:
     """The cap stands on its open end: its top disc (all of it faces the overhead camera) gives the axis
-    point and radius; the axis is vertical; its height reaches down to the table."""
-    z_top = float(points[:, 2].max())
-    disc = points[points[:, 2] > z_top - disc_m]
+    point and radius; the axis is vertical, or `axis` where it is known (a cap seated on a tilted neck,
+    whose highest points are one edge of its top, not its top); its height reaches down to the table."""
+    axis = np.array([0.0, 0.0, 1.0]) if axis is None else np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    R = frame_with_z(axis)
+    local = points @ R  # the cloud in a frame whose z is the axis
+    h_top = float(local[:, 2].max())
+    disc = local[local[:, 2] > h_top - disc_m]
     if len(disc) < 8:
         raise PlanningError(f"the cap's top face shows only {len(disc)} points")
     centre = 0.5 * (disc[:, :2].min(0) + disc[:, :2].max(0))  # the mean leans towards the side seen below the rim
     radius = float(np.linalg.norm(disc[:, :2] - centre, axis=1).max())
-    return Upright(np.r_[centre, z_top], np.array([0.0, 0.0, 1.0]), table_z, np.array([[0.5 * (z_top + table_z), radius]]))
+    top = R @ np.r_[centre, h_top]
+    return Upright(top, axis, table_z, np.array([[0.5 * (top[2] + table_z), radius]]))
 
 
 def upright_from_truth(X_WP: np.ndarray, vertices: np.ndarray, slice_m: float = 0.006) -> Upright:

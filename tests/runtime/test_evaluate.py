@@ -5,7 +5,8 @@ from __future__ import annotations
 import csv
 import json
 
-from objects.categories import NOVEL_CATEGORIES, TRAIN_CATEGORIES
+from objects.categories import BOTTLE_CATEGORIES, NOVEL_CATEGORIES, TRAIN_CATEGORIES
+from objects.split import split_of
 from runtime.evaluate import episode_specs, format_table, summarise, write_results
 
 
@@ -23,6 +24,15 @@ def test_episodes_cycle_through_the_split_categories_with_distinct_instances():
     first, second = specs[0], specs[len(TRAIN_CATEGORIES)]
     assert first.category == second.category and first.instance != second.instance
     assert {s.category for s in episode_specs("novel_categories", 4)} <= set(NOVEL_CATEGORIES)
+
+
+def test_the_cap_task_is_evaluated_on_the_splits_bottles_only():
+    specs = episode_specs("novel_instances", 7, variant="bottle_cap")
+    assert [s.category for s in specs[:3]] == ["BeerBottle", "Bottle", "PillBottle"]
+    assert {s.category for s in specs} <= set(BOTTLE_CATEGORIES)
+    assert all(split_of(s.category, s.instance) == "novel_instances" for s in specs)
+    assert {s.category for s in episode_specs("novel_categories", 4, variant="bottle_cap")} == {
+        "DrinkBottle", "WineBottle"}
 
 
 def test_summary_table_and_result_files(tmp_path):

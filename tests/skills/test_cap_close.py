@@ -64,6 +64,20 @@ def test_cap_centre_and_top_from_its_top_face():
     assert shape.top[2] == pytest.approx(0.019, abs=1e-3)
 
 
+def test_a_cap_seated_on_a_tilted_neck_is_measured_along_the_necks_axis():
+    rng = np.random.default_rng(2)
+    X = _pose((12, 0, 0), (0.0, 0.0, 0.2))  # the cap's frame: origin at the centre of its top face
+    r = 0.017 * np.sqrt(rng.random(800))
+    a = rng.uniform(0, 2 * np.pi, 800)
+    face = np.c_[r * np.cos(a), r * np.sin(a), np.zeros(800), np.ones(800)] @ X.T
+    side = _half_cylinder(0.017, -0.019, 0.0, X, rng)
+    cloud = np.vstack([face[:, :3], side])
+    along = cap_from_cloud(cloud, table_z=0.0, axis=X[:3, 2])
+    assert np.linalg.norm(along.top - X[:3, 3]) < 1e-3
+    vertical = cap_from_cloud(cloud, table_z=0.0)  # its highest points are one edge of the face
+    assert np.linalg.norm(vertical.top[:2] - X[:2, 3]) > 3e-3
+
+
 def test_seating_error_ignores_the_turn_about_the_axis_and_sees_tilt_and_height():
     X_bottle = _pose((2.0, 1.0, 0.0), (0.0, 0.0, 0.08))
     turned = X_bottle @ _pose((0.0, 0.0, 70.0), (0.0, 0.0, 0.0))
@@ -110,9 +124,15 @@ def test_a_bad_parameter_in_the_file_names_its_line(tmp_path):
     assert issue.line == next(n for n, line in enumerate(path.read_text().splitlines(), 1) if "approach_m" in line)
 
 
-def test_the_oracle_seats_the_cap_on_the_bottle(tmp_path):
+@pytest.mark.parametrize("episode", [
+    [],
+    # a tall bottle (24 cm) held low: carried by a joint move its foot struck the table and it turned 16 deg
+    # in the hand, past what the cap arm could follow down the neck
+    ["seed=0", "scene.placement_seed=0", "scene.object.category=BeerBottle", "scene.object.instance=2"],
+], ids=["Bottle-0", "BeerBottle-2"])
+def test_the_oracle_seats_the_cap_on_the_bottle(tmp_path, episode):
     cfg = load_config(CONFIG, ["recording.enabled=false", "task.states.close.impl=oracle",
-                               "task.states.close.retries=0"])
+                               "task.states.close.retries=0", *episode])
     v = run_episode(cfg, tmp_path).verdict
     assert v.status == "succeeded", (v.reason, v.transitions)
     assert "capped" in v.reason
