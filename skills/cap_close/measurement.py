@@ -39,7 +39,10 @@ class HeuristicCapClose(CapCloseSkill):
         radial = float(np.linalg.norm(offset - (offset @ neck.axis) * neck.axis))
         text = f"cap top {axial * 1000:+.1f} mm from seated, {radial * 1000:.1f} mm off the neck axis (camera)"
         self.ctx.recorder.scalars("/task/cap_close/seat_error_mm", [1000 * axial, 1000 * radial])  # runtime review
-        if abs(axial) <= self.params.seated_tol_m and radial <= 0.005:
+        # no cap sits below seated: a top seen lower is the camera's error (caps seated by the sim's truth read
+        # up to 4.2 mm low against the rim measured before), so twice the tolerance below; one that fell off
+        # reads centimetres lower
+        if -2.0 * self.params.seated_tol_m <= axial <= self.params.seated_tol_m and radial <= 0.005:
             return Result.ok(f"capped: {text}")
         return Result.fail(f"not seated: {text}")
 
