@@ -6,7 +6,7 @@ import numpy as np
 
 from models.planner import PlanningError
 from skills.cap_close.params import CapCloseParams
-from skills.cap_close.upright import Upright
+from skills.cap_close.upright import SEATED_TOP_ABOVE_RIM_M, Upright
 from skills.geometry import turn_about_z
 
 FINGERTIP_BELOW_TCP_M = 0.0115  # the pads' lowest point below the TCP (hw/panda/model.py pad grid)
@@ -14,13 +14,23 @@ PAD_HALF_HEIGHT_M = 0.01
 YAWS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)  # turns about the vertical, in this order
 
 
-def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upright) -> list[np.ndarray]:
-    """Side grasps (TCP poses) on the body: approach horizontal, fingers closing across the axis; first
-    the approach from the arm's base (`base`), then turned about the bottle's axis by up to 90 deg each
-    way, each also with the hand flipped about its approach. `table`: the table top's height."""
+def neck_keepout(p: CapCloseParams, cap_top_above_tcp: float) -> float:
+    """How far below the rim the bottle's grasp has to stay: once the cap is seated, the cap hand's
+    fingertips reach this far below the rim (the cap's top `cap_top_above_tcp` above that hand's TCP), the
+    bottle hand's fingers PAD_HALF_HEIGHT_M above its grasp, with hands_clearance_m between them."""
+    fingertips = cap_top_above_tcp + FINGERTIP_BELOW_TCP_M - SEATED_TOP_ABOVE_RIM_M
+    return fingertips + PAD_HALF_HEIGHT_M + p.hands_clearance_m
+
+
+def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upright,
+                  keepout: float) -> list[np.ndarray]:
+    """Side grasps (TCP poses) on the body at least `keepout` below the rim: approach horizontal, fingers
+    closing across the axis; first the approach from the arm's base (`base`), then turned about the
+    bottle's axis by up to 90 deg each way, each also with the hand flipped about its approach. `table`: the
+    table top's height."""
     height = shape.top[2] - table
     z, r = shape.profile[:, 0], shape.profile[:, 1]
-    low, high = table + p.bottle_min_grasp_z_m, shape.top[2] - p.neck_keepout_m
+    low, high = table + p.bottle_min_grasp_z_m, shape.top[2] - keepout
     # the heights between the table clearance and the neck: the profile's, and the interval's ends (the
     # profile's slices are ~6 mm apart, a short bottle's interval may lie between two of them)
     heights = np.unique(np.r_[z[(z >= low) & (z <= high)], [low, high] if low <= high else []])
@@ -34,7 +44,9 @@ def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upri
     candidates = [float(zi) for zi in heights if holds(zi)]
     if not candidates:
         raise PlanningError(f"no straight part of the bottle's body narrower than max_grasp_radius_m "
-                            f"{p.max_grasp_radius_m * 1000:.0f} mm between the table clearance and the neck")
+                            f"{p.max_grasp_radius_m * 1000:.0f} mm between {(low - table) * 1000:.0f} mm above the "
+                            f"table (bottle_min_grasp_z_m) and {keepout * 1000:.0f} mm below the rim (the cap "
+                            f"hand's room, {(high - table) * 1000:.0f} mm above the table)")
     z = min(candidates, key=lambda zi: abs(zi - (table + p.bottle_grasp_height * height)))
     centre = shape.point_at(z)
     towards = np.arctan2(*(centre[:2] - base[:2])[::-1])
@@ -50,9 +62,15 @@ def bottle_grasps(p: CapCloseParams, table: float, base: np.ndarray, shape: Upri
     return out
 
 
+def cap_grasp_height(p: CapCloseParams, table: float, shape: Upright) -> float:
+    """The TCP's height for the cap's top-down grasp: cap_grip_below_top_m under its top, higher where the
+    fingertips would otherwise reach the table."""
+    return max(shape.top[2] - p.cap_grip_below_top_m, table + FINGERTIP_BELOW_TCP_M + 0.002)
+
+
 def cap_grasps(p: CapCloseParams, table: float, shape: Upright) -> list[np.ndarray]:
     """Top-down grasps (TCP poses) at the cap's centre, every 30 deg of turn, fingertips above the table."""
-    z = max(shape.top[2] - p.cap_grip_below_top_m, table + FINGERTIP_BELOW_TCP_M + 0.002)
+    z = cap_grasp_height(p, table, shape)
     out = []
     for yaw in np.radians(YAWS_DEG):
         X = np.eye(4)

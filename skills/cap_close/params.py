@@ -19,9 +19,10 @@ class CapCloseParams(SkillParams):
     bottle_min_grasp_z_m: Annotated[float, Field(ge=0.02, le=0.3)] = 0.045
     max_grasp_radius_m: Annotated[float, Field(gt=0.01, le=0.04)] = 0.036
     max_taper_m: Annotated[float, Field(gt=0.0, le=0.02)] = 0.002  # radius change along the pads
-    # grasp at least this far below the rim: the seated cap's fingertips reach ~16 mm below it, the bottle's
-    # fingers ~1 cm above the grasp (5 cm left no grasp on a third of the pill bottles)
-    neck_keepout_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    # between the cap hand's fingertips (the cap seated) and the bottle hand's fingers below them, which
+    # sets how far below the rim the bottle is grasped (grasps.neck_keepout; a fixed 5 cm left no grasp
+    # on a third of the pill bottles)
+    hands_clearance_m: Annotated[float, Field(ge=0.0, le=0.1)] = 0.004
     cap_grip_below_top_m: Annotated[float, Field(ge=0.0, le=0.03)] = 0.008
     pregrasp_m: Annotated[float, Field(ge=0.03, le=0.3)] = 0.10
     grasp_force_n: GripperForceN = 60.0

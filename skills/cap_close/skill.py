@@ -33,7 +33,7 @@ import numpy as np
 from hw.panda import limits as panda
 from models.planner import PlanningError
 from skills.base import Result, Run, Skill
-from skills.cap_close.grasps import YAWS_DEG, bottle_grasps, cap_grasps
+from skills.cap_close.grasps import YAWS_DEG, bottle_grasps, cap_grasp_height, cap_grasps, neck_keepout
 from skills.cap_close.insertion import descend, release_and_press, spiral
 from skills.cap_close.params import CapCloseParams
 from skills.cap_close.upright import SEATED_TOP_ABOVE_RIM_M, Upright
@@ -120,12 +120,16 @@ class CapCloseSkill(Skill):
         ctx, p = self.ctx, self.params
         todo = [role for role in ("bottle", "cap") if role not in held]
         plans: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Upright]] = {}
+        table = ctx.cfg.scene.table.top_z
         try:
+            shapes = {role: self.measure(parts[role], role) for role in todo}
+            # the cap's top above its hand's TCP: as held, or as it will be grasped
+            cap_top = -held["cap"][2, 3] if "cap" in held else shapes["cap"].top[2] - cap_grasp_height(
+                p, table, shapes["cap"])
             for role in todo:
-                arm = roles[role]
-                shape = self.measure(parts[role], role)
-                table = ctx.cfg.scene.table.top_z
-                options = (bottle_grasps(p, table, np.asarray(ctx.cfg.arm(arm).base.xyz, dtype=float), shape)
+                arm, shape = roles[role], shapes[role]
+                options = (bottle_grasps(p, table, np.asarray(ctx.cfg.arm(arm).base.xyz, dtype=float), shape,
+                                         neck_keepout(p, cap_top))
                            if role == "bottle" else cap_grasps(p, table, shape))
                 for X in options:
                     pre = X.copy()

@@ -11,7 +11,10 @@ from scipy.spatial.transform import Rotation
 from runtime.config import ConfigError, load_config
 from runtime.episode import run_episode
 from runtime.registry import resolve_skill
-from skills.cap_close.upright import bottle_from_cloud, cap_from_cloud, fit_circle, seating_error
+from models.planner import PlanningError
+from skills.cap_close.grasps import bottle_grasps, neck_keepout
+from skills.cap_close.params import CapCloseParams
+from skills.cap_close.upright import Upright, bottle_from_cloud, cap_from_cloud, fit_circle, seating_error
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "cap_close.yaml"
@@ -76,6 +79,20 @@ def test_a_cap_seated_on_a_tilted_neck_is_measured_along_the_necks_axis():
     assert np.linalg.norm(along.top - X[:3, 3]) < 1e-3
     vertical = cap_from_cloud(cloud, table_z=0.0)  # its highest points are one edge of the face
     assert np.linalg.norm(vertical.top[:2] - X[:2, 3]) > 3e-3
+
+
+def test_a_short_bottle_is_grasped_between_the_palms_clearance_and_the_cap_hands_room():
+    p = CapCloseParams()
+    z = np.arange(0.010, 0.071, 0.006)  # slices 6 mm apart, as the camera's profile
+    bottle = Upright(np.array([0.0, -0.25, 0.072]), np.array([0.0, 0.0, 1.0]), 0.0,
+                     np.c_[z, np.where(z < 0.055, 0.024, 0.020)])  # straight up to its shoulder at 5.5 cm
+    base = np.array([0.0, -0.6, 0.0])
+    # a pill cap gripped at its top: the seated cap's fingertips reach 8.5 mm below the rim
+    grasps = bottle_grasps(p, 0.0, base, bottle, neck_keepout(p, 0.0005))
+    assert {round(X[2, 3], 4) for X in grasps} == {p.bottle_min_grasp_z_m}  # between two slices: the interval's end
+    assert all(np.allclose(X[:2, 3], [0.0, -0.25]) for X in grasps)
+    with pytest.raises(PlanningError, match="bottle_min_grasp_z_m"):  # gripped 8 mm deep: no room left
+        bottle_grasps(p, 0.0, base, bottle, neck_keepout(p, 0.008))
 
 
 def test_seating_error_ignores_the_turn_about_the_axis_and_sees_tilt_and_height():
