@@ -68,8 +68,10 @@ def spiral(k: int, pitch: float, axis: np.ndarray) -> np.ndarray:
     return R @ np.array([radius * np.cos(angle), radius * np.sin(angle), 0.0])
 
 
-def release_and_press(ctx: SkillContext, p: CapCloseParams, arm: str, axis: np.ndarray) -> Generator[None, None, None]:
-    """Open, back off along the neck's axis, and press the cap down with the closed fingertips."""
+def release_and_press(ctx: SkillContext, p: CapCloseParams, arm: str, axis: np.ndarray,
+                      cap_top_above_tcp: float) -> Generator[None, None, None]:
+    """Open, back off along the neck's axis, and press the cap down with the closed fingertips, from just
+    above the cap's top (`cap_top_above_tcp` above the TCP as it was held)."""
     ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
     ctx.task.cap_close.held.pop("cap", None)  # released: a retry picks it up again
     yield from ctx.wait(2.0, until=lambda: ctx.state(arm).gripper_width > panda.GRIPPER_WIDTH_MAX - 0.002)
@@ -82,9 +84,9 @@ def release_and_press(ctx: SkillContext, p: CapCloseParams, arm: str, axis: np.n
     if p.press_m > 0.0:
         ctx.set_gripper(arm, 0.0)
         yield from ctx.wait(2.0, until=lambda: ctx.state(arm).gripper_width < 0.002)
-        # the closed fingertips FINGERTIP_BELOW_TCP_M below the TCP; the cap's top near the old TCP + grip depth
+        # the closed fingertips FINGERTIP_BELOW_TCP_M below the TCP: there, they touch the cap's top
         press = X.copy()
-        press[:3, 3] += axis * (FINGERTIP_BELOW_TCP_M + p.cap_grip_below_top_m)
+        press[:3, 3] += axis * (FINGERTIP_BELOW_TCP_M + cap_top_above_tcp)
         end = press.copy()
         end[:3, 3] -= axis * (0.01 + p.press_m)
         start = press.copy()

@@ -46,6 +46,7 @@ LINK_TABLE_CLEARANCE_M = 0.1  # their origins this far above the table (the wris
 SET_DOWN_EXTRA_M = 0.005  # set-down goal below the table contact: blocked there, then held
 SEARCH_BACKOFF_M = 0.003  # a blocked probe backs up this far before the next
 MAX_JOINT_STEP_RAD = 1.0  # a pick's via -> pre-grasp -> grasp moves stay this close in every joint
+CARRY_CHECKS = 4  # points of the carry's line a bottle grasp is checked at
 CARRY_REPLAN_S = 0.02  # the carry's line is re-solved this often
 CARRY_GRACE_S = 2.0  # past its planned duration a carry that has not arrived was held back
 
@@ -183,11 +184,19 @@ class CapCloseSkill(Skill):
         return ""
 
     def _carried(self, arm: str, X_WG: np.ndarray, shape: Upright, seed: np.ndarray) -> np.ndarray | None:
-        """The joint goal that carries the bottle grasped at X_WG (lifted, its rim over meet_xy), if any."""
+        """The joint goal that carries the bottle grasped at X_WG (lifted, its rim over meet_xy), if the arm
+        can follow `_carry`'s straight line there: IK at CARRY_CHECKS points along it, each near the last."""
         p = self.params
-        goal = X_WG.copy()
-        goal[:3, 3] += np.r_[np.asarray(p.meet_xy) - shape.top[:2], p.bottle_lift_m]
-        return self._ik_clear(arm, goal, seed)
+        lifted = X_WG.copy()
+        lifted[2, 3] += p.bottle_lift_m
+        goal = lifted.copy()
+        goal[:3, 3] += np.r_[np.asarray(p.meet_xy) - shape.top[:2], 0.0]
+        q = self._ik_clear(arm, lifted, seed, near=True)
+        for s in np.linspace(0.0, 1.0, CARRY_CHECKS + 1)[1:]:
+            if q is None:
+                return None
+            q = self._ik_clear(arm, interpolated(lifted, goal, float(s)), q, near=True)
+        return q
 
     def _ik_clear(self, arm: str, X: np.ndarray, seed: np.ndarray | None, near: bool = False) -> np.ndarray | None:
         """IK within the limits whose wrist and forearm stay clear of the table (low side grasps can put
@@ -314,7 +323,7 @@ class CapCloseSkill(Skill):
             descended = max(0.0, depth - SEARCH_BACKOFF_M)
         if height_left > p.seated_tol_m:
             return Result.fail(f"the cap stopped {height_left * 1000:.1f} mm above seated")
-        yield from release_and_press(ctx, p, arm, axis)
+        yield from release_and_press(ctx, p, arm, axis, cap_top_above_tcp=-X_GK[2, 3])
         return self.verdict(arm, neck)
 
     def verdict(self, arm: str, neck: Upright) -> Result:
