@@ -158,9 +158,8 @@ def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out:
              workers: int | None = None, ray_address: str | None = None) -> tuple[list[dict], dict]:
     from tqdm import tqdm
 
-    from runtime.episode_pool import default_workers, run_unordered
-
     from runtime.config import load_config
+    from runtime.episode_pool import default_workers, run_unordered
 
     specs = episode_specs(split, episodes, variant=load_config(config, overrides).scene.object.variant)
     jobs = [(str(config), list(overrides), s, str(Path(out).resolve() / "episodes")) for s in specs]
