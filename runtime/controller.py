@@ -10,14 +10,13 @@ computing on its old thread can never move the arms. Camera frames are taken on 
 made it, and a real camera's frame is best stamped at a tick."""
 from __future__ import annotations
 
-import queue
 import threading
-from concurrent.futures import Future
 from typing import Callable, TypeVar
 
 import numpy as np
 
 from hw.backend import Backend
+from hw.loop_calls import LoopCalls
 from hw.types import ArmState, Frame, GripperCommand, JointCommand
 from runtime.config.schema import RobotConfig
 from runtime.skill_worker import SkillCancelled
@@ -43,7 +42,7 @@ class Controller:
         self._lock = threading.RLock()
         self._control_thread = threading.get_ident()
         self._commander: int | None = None
-        self._requests: queue.SimpleQueue[tuple[Callable[[], object], Future]] = queue.SimpleQueue()
+        self._requests: LoopCalls = LoopCalls(passes=BaseException)  # the asking thread gets every error
 
     # --- who may set goals ------------------------------------------------------------------------
     def grant(self, thread_id: int | None) -> None:
@@ -89,8 +88,7 @@ class Controller:
     def _on_control_thread(self, call: Callable[[], T]) -> T:
         if threading.get_ident() == self._control_thread:
             return call()
-        done: Future = Future()
-        self._requests.put((call, done))
+        done = self._requests.submit(lambda: self._locked(call))
         while True:  # short waits, so that a cancel (an exception raised into this thread) gets through
             try:
                 return done.result(timeout=0.05)
@@ -99,16 +97,11 @@ class Controller:
 
     def serve_requests(self) -> None:
         """Run what the skill's thread asked the control thread to do (the loop calls this every period)."""
-        while True:
-            try:
-                call, done = self._requests.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                with self._lock:
-                    done.set_result(call())
-            except BaseException as exc:  # noqa: BLE001 - the asking thread gets the error
-                done.set_exception(exc)
+        self._requests.serve()
+
+    def _locked(self, call: Callable[[], T]) -> T:
+        with self._lock:
+            return call()
 
     def arrived(self, arm: str, tol: float = 2e-3) -> bool:
         t = self.traj[arm]

@@ -9,11 +9,9 @@ queue what arrives and wake the control thread; recovery and info queries are an
 thread too, so the driver and the watchdog are only ever touched by that thread."""
 from __future__ import annotations
 
-import queue
 import threading
 from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future
 from typing import Any, Protocol
 
 import zenoh
@@ -22,6 +20,7 @@ from hw.franka.driver import ArmDriver, DriverFault, DriverInfo, Reading
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import ArmReport, GripperRequest, Setpoint, encode_reply
 from hw.franka.watchdog import Watchdog
+from hw.loop_calls import LoopCalls
 from transport.codec import CodecError
 from transport.rpc import encode_error
 
@@ -44,7 +43,7 @@ class ArmBridge:
         self._inbox: deque[bytes] = deque(maxlen=_INBOX)
         self._gripper: deque[bytes] = deque(maxlen=1)
         self._gripper_seq = -1
-        self._requests: queue.SimpleQueue[tuple[Callable[[], dict], Future]] = queue.SimpleQueue()
+        self._requests: LoopCalls[dict] = LoopCalls()  # the queries, answered on the control thread
         self._runtime_tokens: set[str] = set()
         self.ticks = 0
         self.malformed = 0
@@ -74,8 +73,7 @@ class ArmBridge:
 
     def _query(self, handler: Callable[[], dict]) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
-            done: Future = Future()
-            self._requests.put((handler, done))
+            done = self._requests.submit(handler)
             with query:
                 try:
                     query.reply(query.key_expr, encode_reply(done.result(timeout=self._reply_timeout_s)))
@@ -98,7 +96,7 @@ class ArmBridge:
         self._take_gripper()
         self._command()
         self._publish()
-        self._serve_requests()
+        self._requests.serve()
         self.ticks += 1
 
     def apply_arrivals(self) -> None:
@@ -148,17 +146,6 @@ class ArmBridge:
             gripper_width=r.gripper_width, gripper_speed=r.gripper_speed, applied_seq=wd.applied_seq,
             command_age_s=wd.command_age(r.time), stale=wd.holding(r.time), faults=wd.faults,
             fault_detail=wd.fault_detail, mode=r.mode).encode())
-
-    def _serve_requests(self) -> None:
-        while True:
-            try:
-                handler, done = self._requests.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                done.set_result(handler())
-            except Exception as error:  # noqa: BLE001 - the query's caller gets it
-                done.set_exception(error)
 
     def _recover(self) -> dict[str, Any]:
         """Explicit recovery: refused in a mode a person must clear; else the driver recovers and the arm

@@ -8,9 +8,6 @@ thread, between ticks (VTK's GL context belongs to the thread that made it): the
 render as the runtime's loop does for the frame."""
 from __future__ import annotations
 
-import queue
-from concurrent.futures import Future
-
 import numpy as np
 import zenoh
 
@@ -18,6 +15,7 @@ from hw.franka.driver import ArmDriver, DriverInfo, Reading
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import encode_frame
 from hw.franka.pacing import Periodic
+from hw.loop_calls import LoopCalls
 from hw.sim.backend import SimBackend
 from hw.types import GripperCommand, JointCommand
 from transport.rpc import encode_error
@@ -30,7 +28,7 @@ class TwinRig:
         self.sim = sim
         self.pacer = Periodic(period_s)
         self._reply_timeout_s = reply_timeout_s
-        self._renders: queue.SimpleQueue[tuple[str, Future]] = queue.SimpleQueue()
+        self._renders: LoopCalls[bytes] = LoopCalls()
         self._queryables: list[zenoh.Queryable] = []
 
     def serve_cameras(self, session: zenoh.Session, keys: BridgeKeys) -> None:
@@ -40,8 +38,7 @@ class TwinRig:
 
     def _on_frame(self, camera: str):
         def on_query(query: zenoh.Query) -> None:
-            done: Future = Future()
-            self._renders.put((camera, done))
+            done = self._renders.submit(lambda: encode_frame(self.sim.frame(camera)))
             with query:
                 try:
                     query.reply(query.key_expr, done.result(timeout=self._reply_timeout_s))
@@ -52,15 +49,7 @@ class TwinRig:
     def between_ticks(self) -> None:
         """At the end of a period (after the set points that came during it were applied): render the
         frames asked for, step the plant one period; the next tick reads it."""
-        while True:
-            try:
-                camera, done = self._renders.get_nowait()
-            except queue.Empty:
-                break
-            try:
-                done.set_result(encode_frame(self.sim.frame(camera)))
-            except Exception as error:  # noqa: BLE001 - handed to the query
-                done.set_exception(error)
+        self._renders.serve()
         self.sim.wait_tick()
 
     def close(self) -> None:
