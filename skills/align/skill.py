@@ -21,7 +21,8 @@ carry turn it about the fingers' line by tens of degrees on a rim grasp). So aft
 pose is measured again and, while the piece's pose misses its target by more than `correct_m` /
 `correct_deg`, the gripper goes to the target eq. 2 gives for the new in-hand pose (slowly, so the
 correction does not turn it again), up to `corrections` times. `assemble` starts from the last
-measurement."""
+measurement. A piece still more than `max_miss_m` off its target then fails the alignment: an arm was held
+back (the hands or the arms meet at the gap), and the push along the line cannot close an offset across it."""
 from __future__ import annotations
 
 from typing import Annotated, ClassVar, Generator, Literal
@@ -53,6 +54,11 @@ class AlignParams(SkillParams):
     correction_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
     correct_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003
     correct_deg: Annotated[float, Field(gt=0.0, le=30.0)] = 2.0
+    # A piece still this far from its target at the last measurement fails the alignment: an arm was held
+    # back (hands or arms meeting at the gap), and the push along the line cannot close what is off across
+    # it (over 100 episodes each, every assembled one was within 4 mm (heuristic) and 25 mm (oracle); 12 of
+    # the heuristic's 30 and 16 of the oracle's 36 pushed in short were further off than this).
+    max_miss_m: Annotated[float, Field(gt=0.0, le=0.2)] = 0.03
     # heuristic/service: the in-hand pose from ICP on the camera's view of the held piece ("camera"), or
     # from the registration on the table carried through the hand's motion since the grasp ("grasp",
     # paper eq. 2 with a rigid grasp; blind to slip, but not fooled by a near-symmetric piece's partial view).
@@ -70,6 +76,7 @@ class AlignSkill(Skill):
 
     def run(self) -> Run:
         ctx, p = self.ctx, self.params
+        self._held_back = ""  # what met at every alignment pose, for the failure's reason
         plan, grasped = ctx.task.plan, ctx.task.grasped
         if plan is None or set(grasped) != set(ctx.arms):
             return Result.fail("align needs both pieces held (run pick first)")
@@ -92,9 +99,13 @@ class AlignSkill(Skill):
         yield from ctx.wait(p.settle_s)
         if dropped := self._dropped():
             return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
-        M, roll, in_hand = yield from self._correct(parts, plan.alignment, direction, M, roll, in_hand)
+        M, roll, in_hand, misses = yield from self._correct(parts, plan.alignment, direction, M, roll, in_hand)
         if dropped := self._dropped():
             return Result.fail(f"{', '.join(dropped)} lost its piece while correcting the alignment pose")
+        if any(dp > p.max_miss_m for dp, _ in misses.values()):
+            return Result.fail("the pieces stayed off their alignment targets by " + ", ".join(
+                f"{arm} {dp * 1000:.0f} mm {dq:.0f} deg" for arm, (dp, dq) in misses.items()) +
+                f" (more than max_miss_m = {p.max_miss_m * 1000:g} mm){self._held_back}")
         ctx.task.alignment = Alignment(M, direction, in_hand, p.gap_m, roll)
         return Result.ok(f"aligned (turned {roll} deg about the direction)")
 
@@ -138,6 +149,7 @@ class AlignSkill(Skill):
         if clashes and max(best, default=UNREACHABLE) < CLEAR:
             ctx.log("align: at every alignment pose both arms reach, something meets (" +
                     ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
+            self._held_back = f"; at every alignment pose something meets ({max(clashes, key=clashes.get)})"
         if not best and reachable is not None:
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
                     "WARN")
@@ -146,8 +158,10 @@ class AlignSkill(Skill):
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
         """Measure the in-hand poses again and move the grippers until the pieces sit at their targets
-        (at M, else at the first reachable turned / moved alignment pose); returns (M, roll, in-hand poses)."""
+        (at M, else at the first reachable turned / moved alignment pose); returns (M, roll, in-hand poses,
+        arm -> (m, deg) the pieces missed their targets by at the last measurement: empty if none)."""
         ctx, p = self.ctx, self.params
+        misses: dict[str, tuple[float, float]] = {}
         for _ in range(p.corrections):
             try:
                 again = self.measure_in_hand(parts)
@@ -175,7 +189,7 @@ class AlignSkill(Skill):
             yield from ctx.wait(p.settle_s)
             if self._dropped():
                 break
-        return M, roll, in_hand
+        return M, roll, in_hand, misses
 
     def _dropped(self) -> list[str]:
         return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]

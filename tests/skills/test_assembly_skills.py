@@ -47,6 +47,14 @@ def test_oracle_picks_aligns_and_assembles_the_box(box_overrides, tmp_path):
     assert any(t.startswith("align: pieces off their targets") for t in texts(chunks, "/task/events"))
 
 
+def test_pieces_left_off_their_alignment_targets_fail_the_alignment_naming_the_miss(box_overrides, tmp_path):
+    # Held to a tenth of a millimetre, the box's halves (aligned within a few millimetres) count as left off.
+    v = _run(box_overrides, tmp_path, ["task.states.align.params.max_miss_m=0.0001"]).verdict
+    assert [t["state"] for t in v.transitions] == ["pick", "align"], v.transitions
+    assert v.status == "failed" and v.failed_phase == "align"
+    assert "stayed off their alignment targets by left" in v.reason and "max_miss_m = 0.1 mm" in v.reason, v.reason
+
+
 def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
     # A finger gap wider than any side of the box (5 x 3.5 x 5 cm): every grasp check fails, every retry
     # takes the next candidate (which may also fail on the way there: the failed grasps have moved the box).
