@@ -76,7 +76,6 @@ class AlignSkill(Skill):
 
     def run(self) -> Run:
         ctx, p = self.ctx, self.params
-        self._held_back = ""  # what met at every alignment pose, for the failure's reason
         plan, grasped = ctx.task.plan, ctx.task.grasped
         if plan is None or set(grasped) != set(ctx.arms):
             return Result.fail("align needs both pieces held (run pick first)")
@@ -128,6 +127,7 @@ class AlignSkill(Skill):
         by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
         something meeting at the gap), then the first reached at the gap only."""
         ctx = self.ctx
+        self._held_back = ""  # what met at every pose of the latest search, for `run`'s failure reason
         best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
         reachable = None
         clashes: dict[str, int] = {}
