@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from hw.panda import limits as panda
-from hw.panda.model import PAD_SPHERES_XZ, TCP_OFFSET_M
+from hw.panda.model import HAND_HULL_Z_M, PAD_SPHERES_XZ, TCP_OFFSET_M
 
 FINGER_JOINT_Z_M = 0.0584  # the finger joints' origin on the hand's z axis (the Panda URDF)
 # The pad points in the TCP frame: (x, z) of each fingertip sphere (the same on both fingers).
@@ -128,8 +128,12 @@ def holds_without_pivot(points_G: np.ndarray) -> bool:
 
 # The hand as three boxes in the TCP frame: the fingers (with the material between them), the palm, the
 # wrist. FINGER_THICK: from a finger's contact face to its back (the sim's finger body, hw/panda/model.py).
-FINGER_OPEN_HALF, FINGER_THICK, FINGER_LEN = 0.04, 0.026, 0.05
-PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, 0.08
+# FINGER_LEN: from the TCP back to the palm's face, PALM_DEPTH: the palm's extent behind it, both those of
+# the hand's collision hull (hw/panda/model.HAND_HULL_Z_M): material planned up to 50 mm deep between the
+# fingers met the palm 12-18 mm before the grasp pose in 20 of 100 oracle episodes (3 of them assembled).
+FINGER_OPEN_HALF, FINGER_THICK = 0.04, 0.026
+FINGER_LEN = TCP_OFFSET_M - HAND_HULL_Z_M[1]
+PALM_HALF_X, PALM_HALF_Y, PALM_DEPTH = 0.035, 0.11, HAND_HULL_Z_M[1] - HAND_HULL_Z_M[0]
 WRIST_HALF, WRIST_END = 0.045, 0.21  # behind the palm, up to link 7's flange
 
 

@@ -36,6 +36,9 @@ HAND_LINK = "panda_hand"
 TCP_FRAME = "panda_tcp"
 # The point between the fingertips, on the hand's z axis (Franka's default end-effector frame "EE").
 TCP_OFFSET_M = 0.1034
+# The hand's collision hull (meshes/collision/hand.obj) spans this along the hand's z: its face towards the
+# fingertips lies 37.4 mm behind the TCP, the length of finger that material between the pads may fill.
+HAND_HULL_Z_M = (-0.0259, 0.066)
 # Each finger's actuator can push with the hand's peak force; `GripperCommand.max_force` caps it lower.
 FINGER_EFFORT_MAX_N = limits.GRIPPER_FORCE_MAX
 

@@ -3,7 +3,7 @@ pieces' true poses and meshes). An upper bound for the learned and heuristic pla
 aid: when the oracle fails, the fault is in execution (IK, control, friction), not in perception.
 
 Grasps are scored on the true mesh, at the true pose, with a box model of the Panda hand (TCP frame: z the
-approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 50 mm long; the palm behind them):
+approach, y the finger line; fingers 20 mm wide, opening to 80 mm, 37 mm ahead of the palm; the palm behind them):
 material between the pads and under pad points that span an area (skills/hand.py), pressed squarely
 (surface normals along the finger line where the pads land: on a slanted face the closing fingers turn the
 piece by tens of degrees), one solid piece between the pads (not two walls of a shell across a hollow),

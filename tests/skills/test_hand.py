@@ -107,3 +107,20 @@ def test_a_point_beside_the_closed_fingers_is_outside_the_hand():
     point = np.array([[0.0, 0.04, 0.0]])  # 4 cm out along the finger line, level with the pads
     assert points_in_hand(point)  # the open fingers sweep to 6.6 cm
     assert not points_in_hand(point, 0.005, finger_half=0.005)
+
+
+def test_the_palm_of_the_model_is_where_the_sim_hands_collision_hull_is():
+    """Material between the fingers deeper than the hull's face meets the palm in the sim (the planners'
+    box model must not let a grasp reach deeper than the real hand can)."""
+    import trimesh
+
+    from hw.panda.model import TCP_OFFSET_M, franka_panda_dir
+    from skills.hand import FINGER_LEN, PALM_DEPTH
+
+    hull = trimesh.load(franka_panda_dir() / "meshes/collision/hand.obj", force="mesh")
+    low, high = hull.bounds[:, 2]
+    assert abs((TCP_OFFSET_M - FINGER_LEN) - high) < 5e-4  # the palm's face, along the hand's z
+    assert abs((TCP_OFFSET_M - FINGER_LEN - PALM_DEPTH) - low) < 5e-4
+    beside = np.array([[0.0, 0.08, -FINGER_LEN]])  # beside the open fingers, level with the palm's face
+    assert not points_in_hand(beside + [0.0, 0.0, 0.003])
+    assert points_in_hand(beside - [0.0, 0.0, 0.003])
