@@ -8,11 +8,11 @@ from dataclasses import replace
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
-from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, FITS, MEETS, UNREACHABLE,
+from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, MEETS, UNREACHABLE,
                                 alignment_fit, finger_half, fingers_on_pieces)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled
+from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, hands_collide
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
@@ -22,12 +22,13 @@ Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
 
 def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan: AssemblyPlan,
                   held: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> Choice | str:
-    """For each active arm, the next untried candidate with IK solutions for its hover, pre-grasp and
-    grasp poses, such that both arms reach an alignment pose with these grasps with nothing meeting there
-    (the first `params.alignment_checks` sets only: each check is an IK search) and all hands (these and
-    the `held` ones: arm -> TCP pose) clear each other once assembled; failing that, the best such set:
-    by how well it aligns (skills/align/reach.FITS: clear with room to spare, clear, clear at the gap
-    only, something meeting at the gap, not reached), then by whether the hands clear once assembled.
+    """For each active arm, an untried candidate with IK solutions for its hover, pre-grasp and grasp
+    poses: the set that aligns best (skills/align/reach.FITS: both arms reach an alignment pose and the
+    assembled pose with nothing meeting, with room to spare or with the clearance asked; nothing meeting
+    at the gap only; something meeting at the gap; not reached), then whose hands (these and the `held`
+    ones: arm -> TCP pose) clear each other once assembled, then the earliest in `candidate_sets`' order.
+    Only the first `params.alignment_checks` sets in that order are checked for alignment (an IK search
+    each), those whose hands clear first; the rest count as not reached.
     Marks the candidates tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none
     left. `poses`: where the pieces' model frames lie (empty: every grasp counts as clearing)."""
     tried = {arm: ctx.task.tried_grasps.setdefault(arm, []) for arm in active}
@@ -41,40 +42,42 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             reach[(arm, k)] = reach_grasp(ctx, params, arm, options[arm][k][1])
         return reach[(arm, k)]
 
-    fits: dict[bytes, int] = {}  # hands (their TCP poses' bytes) -> how well they align (skills/align/reach.py)
+    def hands(combo: tuple[int, ...]) -> dict[str, np.ndarray]:
+        return {**held, **{arm: options[arm][k][1].X_WG for arm, k in zip(active, combo)}}
 
-    def fit(hands: dict[str, np.ndarray]) -> int:
-        key = b"".join(hands[arm].tobytes() for arm in sorted(hands))
-        if key not in fits:
-            if len(fits) >= params.alignment_checks:
-                return UNREACHABLE
-            fits[key] = alignment(ctx, params, plan, hands, poses)
-        return fits[key]
+    room = Clearance(ctx, poses)
+    parts = ctx.task.parts
+    held_hands = {arm: (X, parts[arm]) for arm, X in held.items() if arm in parts}
 
-    def pick(arms: list[str], partners: dict[str, np.ndarray], must_clear: bool, least_fit: int) -> dict | None:
-        if not arms:
-            return {} if least_fit == UNREACHABLE or fit(partners) >= least_fit else None
-        arm, rest = arms[0], arms[1:]
-        for k, (_, grasp) in enumerate(options[arm]):
-            if must_clear and not clears(ctx, arm, grasp, partners, poses):
-                continue
-            if (qs := reachable(arm, k)) is None:
-                continue
-            others = pick(rest, {**partners, arm: grasp.X_WG}, must_clear, least_fit)
-            if others is not None:
-                return {arm: (k, grasp, *qs), **others}
-        return None
+    def clearing(combo: tuple[int, ...]) -> bool:
+        grasps = [options[arm][k][1] for arm, k in zip(active, combo)]
+        return all(room.of_pieces(arm, g) for arm, g in zip(active, grasps)) and room.of_each_other(
+            {**held_hands, **{arm: (g.X_WG, g.part) for arm, g in zip(active, grasps)}})
 
-    found = next(filter(None, (pick(list(active), dict(held), clear, least_fit)
-                               for least_fit in FITS for clear in (True, False))), None)
+    sets = [(combo, clearing(combo)) for combo in candidate_sets([len(options[arm]) for arm in active])]
+    sets.sort(key=lambda s: not s[1])  # stable: the diagonal order within each group
+    fits: list[int] = []
+    best: tuple[tuple[int, bool], tuple[int, ...]] | None = None
+    for combo, clear in sets:
+        if not all(reachable(arm, k) is not None for arm, k in zip(active, combo)):
+            continue
+        fit = UNREACHABLE
+        if len(fits) < params.alignment_checks:
+            fit = alignment(ctx, params, plan, hands(combo), poses)
+            fits.append(fit)
+        if best is None or (fit, clear) > best[0]:
+            best = ((fit, clear), combo)
+        if best[0] == (CLEAR_WIDE, True) or len(fits) >= params.alignment_checks:
+            break  # nothing better to find: the best fit, or no checks left (later sets clear no better)
+    found = None if best is None else dict(zip(active, best[1]))
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
-        chosen_k = found[arm][0] if found else None
+        chosen_k = found[arm] if found else None
         for index in dict.fromkeys(i for i, _ in options[arm]):
             ks = [k for k, (i, _) in enumerate(options[arm]) if i == index]
             if chosen_k in ks or all(reach.get((arm, k), 0) is None for k in ks):
                 tried[arm].append(index)
     if fits:
-        counts = [sum(f in kinds for f in fits.values())
+        counts = [sum(f in kinds for f in fits)
                   for kinds in ((CLEAR_WIDE, CLEAR), (CLEAR_AT_GAP_WIDE, CLEAR_AT_GAP), (MEETS,))]
         ctx.log(f"pick: of {len(fits)} grasp sets checked, {counts[0]} reach an alignment pose with all clear, "
                 f"{counts[1]} one clear at the gap (something meets once assembled), {counts[2]} one with "
@@ -82,7 +85,19 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     if found is None:
         empty = [arm for arm in active if not any(reachable(arm, k) for k in range(len(options[arm])))]
         return f"{', '.join(empty) or active[0]}: no reachable grasp candidate left"
-    return {arm: (grasp, *qs) for arm, (_, grasp, *qs) in found.items()}
+    return {arm: (options[arm][k][1], *reachable(arm, k)) for arm, k in found.items()}
+
+
+def candidate_sets(counts: list[int]) -> list[tuple[int, ...]]:
+    """Every combination of one option per arm (`counts`: how many each has; options come in pairs, a
+    candidate and its flip), in the order their checks are spent on: by the candidates' ranks summed, a
+    flip counting as two ranks more; among equals, fewer flips, then the more even ranks first. So the
+    first few sets try different grasps for both arms, not the first grasp of one arm with every grasp
+    of the other."""
+    combos = np.array(np.meshgrid(*[np.arange(n) for n in counts], indexing="ij")).reshape(len(counts), -1).T
+    rank = combos // 2 + 2 * (combos % 2)
+    order = np.lexsort((*combos.T[::-1], rank.max(axis=1), (combos % 2).sum(axis=1), rank.sum(axis=1)))
+    return [tuple(int(k) for k in combos[i]) for i in order]
 
 
 def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: dict[str, np.ndarray],
@@ -99,23 +114,46 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
                          params.alignment_clearance_m, fingers_on_pieces(ctx, in_hand))
 
 
-def clears(ctx: SkillContext, arm: str, grasp: GraspPose, partners: dict[str, np.ndarray],
-           poses: dict[str, np.ndarray]) -> bool:
-    """Whether `grasp` leaves room once the pieces are assembled: for the other hands (`partners`: arm
-    -> its TCP pose, planned or held) and for the other pieces (assembly drives them towards this
-    hand). Hands and pieces expressed in the unbroken object's frame (each piece's frame is that
-    frame, so this is where they will be once assembled) must not overlap; each hand's fingers closed
-    on its piece, as they are then (open, the fingers of two hands holding small pieces side by side
-    would overlap where the closed ones do not)."""
-    parts, shape = ctx.task.parts, ctx.task.imaginary_points
-    if grasp.part not in poses or any(parts[other] not in poses for other in partners):
-        return True
-    hand = inverse(poses[grasp.part]) @ grasp.X_WG
-    others = {other: inverse(poses[parts[other]]) @ X_WG for other, X_WG in partners.items()}
-    return clear_once_assembled(hand, [points for part, points in shape.items() if part != grasp.part],
-                                list(others.values()), _assembly_sweep(ctx, arm), HAND_CLEARANCE_M,
-                                finger_half(ctx, arm, inverse(hand)),
-                                [finger_half(ctx, other, inverse(X)) for other, X in others.items()])
+class Clearance:
+    """Whether grasps leave room once the pieces are assembled: for the other hands and for the other
+    pieces (assembly drives them towards this hand). Hands and pieces expressed in the unbroken object's
+    frame (each piece's frame is that frame, so this is where they will be once assembled) must not
+    overlap; each hand's fingers closed on its piece, as they are then (open, the fingers of two hands
+    holding small pieces side by side would overlap where the closed ones do not). Each grasp's own
+    check against the other pieces is made once; pairs of hands are cheap."""
+
+    def __init__(self, ctx: SkillContext, poses: dict[str, np.ndarray]) -> None:
+        self.ctx, self.poses = ctx, poses
+        self._hands: dict[int, tuple[np.ndarray, float] | None] = {}
+        self._alone: dict[int, bool] = {}
+
+    def hand(self, arm: str, X_WG: np.ndarray, part: str) -> tuple[np.ndarray, float] | None:
+        """(TCP pose in the object frame, where its fingers stop), None where the piece's pose is unknown."""
+        key = id(X_WG)
+        if key not in self._hands:
+            self._hands[key] = None
+            if part in self.poses:
+                hand = inverse(self.poses[part]) @ X_WG
+                self._hands[key] = (hand, finger_half(self.ctx, arm, inverse(hand)))
+        return self._hands[key]
+
+    def of_pieces(self, arm: str, grasp: GraspPose) -> bool:
+        """The hand clears the other pieces all along the way in."""
+        key = id(grasp.X_WG)
+        if key not in self._alone:
+            placed = self.hand(arm, grasp.X_WG, grasp.part)
+            shape = self.ctx.task.imaginary_points
+            self._alone[key] = placed is None or clear_once_assembled(
+                placed[0], [points for part, points in shape.items() if part != grasp.part], [],
+                _assembly_sweep(self.ctx, arm), HAND_CLEARANCE_M, placed[1])
+        return self._alone[key]
+
+    def of_each_other(self, hands: dict[str, tuple[np.ndarray, str]]) -> bool:
+        """The hands (arm -> (TCP pose in the world, its piece)) clear each other once assembled."""
+        placed = [self.hand(arm, X, part) for arm, (X, part) in hands.items()]
+        known = [p for p in placed if p is not None]
+        return not any(hands_collide(a[0], b[0], HAND_CLEARANCE_M, (a[1], b[1]))
+                       for i, a in enumerate(known) for b in known[i + 1:])
 
 
 def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:

@@ -1,0 +1,81 @@
+"""Which grasp set `pick` takes (skills/pick/grasp_choice.py): the order the alignment checks are spent
+in, and the choice among the checked sets."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from models.plan import AssemblyPlan, GraspPose
+from skills.align.reach import CLEAR, CLEAR_WIDE, MEETS
+from skills.pick import grasp_choice
+from skills.pick.grasp_choice import candidate_sets, choose_grasps
+from skills.pick.params import PickParams
+
+ARMS = ("left", "right")
+
+
+def test_the_first_sets_try_different_grasps_for_both_arms():
+    first = candidate_sets([12, 12])[:6]
+    assert first[0] == (0, 0)
+    for arm in (0, 1):  # no grasp of either arm is in more than half of them (each option k is grasp k // 2)
+        assert max(sum(combo[arm] // 2 == g for combo in first) for g in range(6)) <= 3
+    assert len(candidate_sets([12, 12])) == 144 and len(set(candidate_sets([12, 12]))) == 144
+    assert candidate_sets([4]) == [(0,), (2,), (1,), (3,)]  # one arm: its grasps first, then their flips
+
+
+def _grasp(part: str, x: float) -> GraspPose:
+    X = np.eye(4)
+    X[:3, 3] = [x, 0.0, 0.1]
+    return GraspPose(part, X, X[:3, 3].copy())
+
+
+def _rank(grasp: GraspPose) -> int:
+    """The candidate's rank, from where `_grasp` put it."""
+    return int(round(grasp.X_WG[0, 3] % 1 * 10))
+
+
+@pytest.fixture
+def setup(monkeypatch):
+    """Three candidates per arm; every grasp reachable; the alignment check's fit by the candidates'
+    x positions (the test's stand-in for the IK search), recorded in the order it is asked."""
+    plan = AssemblyPlan(grasps={}, disassembly_dir=np.array([0.0, 1.0, 0.0]), alignment=np.eye(4),
+                        candidates={arm: [_grasp(f"piece_{i}", 0.1 * k + i) for k in range(3)]
+                                    for i, arm in enumerate(ARMS)})
+    plan.grasps.update({arm: c[0] for arm, c in plan.candidates.items()})
+    logged, asked = [], []
+    ctx = SimpleNamespace(task=SimpleNamespace(tried_grasps={}, parts={"left": "piece_0", "right": "piece_1"},
+                                               imaginary_points={}, plan=None),
+                          log=lambda msg, level="INFO": logged.append(msg))
+    monkeypatch.setattr(grasp_choice, "reach_grasp", lambda ctx, params, arm, grasp: (np.zeros(7),) * 3)
+    fits: dict[tuple[int, int], int] = {}
+
+    def alignment(ctx, params, plan, hands, poses):
+        key = tuple(int(round(hands[arm][0, 3] % 1 * 10)) for arm in ARMS)  # the candidates' ranks
+        asked.append(key)
+        return fits.get(key, MEETS)
+
+    monkeypatch.setattr(grasp_choice, "alignment", alignment)
+    return SimpleNamespace(ctx=ctx, plan=plan, fits=fits, asked=asked, logged=logged)
+
+
+def test_the_best_fitting_checked_set_is_chosen_and_its_grasps_marked_tried(setup):
+    setup.fits[(1, 1)] = CLEAR
+    chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), setup.plan, {}, {})
+    assert {arm: _rank(c[0]) for arm, c in chosen.items()} == {"left": 1, "right": 1}
+    assert setup.ctx.task.tried_grasps == {"left": [1], "right": [1]}
+    assert "of 6 grasp sets checked, 1 reach an alignment pose with all clear" in setup.logged[-1]
+
+
+def test_checks_stop_at_a_set_with_room_to_spare_and_beyond_the_budget_sets_count_as_unreached(setup):
+    setup.fits[(0, 0)] = CLEAR_WIDE
+    choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), setup.plan, {}, {})
+    assert setup.asked == [(0, 0)]
+    setup.asked.clear()
+    setup.ctx.task.tried_grasps.clear()
+    setup.fits.clear()
+    setup.fits[(2, 2)] = CLEAR_WIDE  # not among the first two sets in order
+    chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=2), list(ARMS), setup.plan, {}, {})
+    assert len(setup.asked) == 2 and (2, 2) not in setup.asked
+    assert [_rank(chosen[arm][0]) for arm in ARMS] == [0, 0]  # the first in order: all checked ones MEET
