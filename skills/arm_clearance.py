@@ -11,6 +11,10 @@ import numpy as np
 from skills.hand import FINGER_OPEN_HALF, hands_collide, points_in_hand
 
 ARM_CHAIN = ("panda_link1", "panda_link3", "panda_link4", "panda_link5", "panda_link7", "panda_hand")
+# The links from the elbow to the wrist: an IK solution can fold them down into the table the arms stand on
+# (measured: an alignment pose 0.27 m up with right/panda_link6 pressing the table at 258 N). The hand is
+# left out: at a grasp it is near the table by design, and the planners keep its fingertips above it.
+TABLE_LINKS = ("panda_link3", "panda_link4", "panda_link5", "panda_link6", "panda_link7")
 LINK_RADIUS_M = 0.065
 SAMPLES_PER_SEGMENT = 8
 
@@ -19,6 +23,12 @@ def chain_segments(link_poses: dict[str, np.ndarray]) -> np.ndarray:
     """(K, 2, 3): the capsules' axes, from one joint origin of ARM_CHAIN to the next (world)."""
     origins = np.array([link_poses[name][:3, 3] for name in ARM_CHAIN])
     return np.stack([origins[:-1], origins[1:]], axis=1)
+
+
+def lowest_link_z(link_poses: dict[str, np.ndarray]) -> float:
+    """How low the arm's capsules from the elbow to the wrist reach (world z): the lowest of the
+    TABLE_LINKS' joint origins, less LINK_RADIUS_M (the capsules between them are straight)."""
+    return min(float(link_poses[name][2, 3]) for name in TABLE_LINKS) - LINK_RADIUS_M
 
 
 def point_segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:

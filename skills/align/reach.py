@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from skills.align.targets import gripper_targets, piece_targets
-from skills.arm_clearance import chain_segments, clash
+from skills.arm_clearance import chain_segments, clash, lowest_link_z
 from skills.context import SkillContext
 from skills.geometry import translated, turned_about
 from skills.hand import FINGER_OPEN_HALF, held_finger_half
@@ -47,7 +47,12 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     pieces = piece_targets(M, direction, gap, ctx.arms)
     held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
             for arm, X in pieces.items()}
-    segments = {arm: chain_segments(ctx.kinematics.link_poses(arm, q)) for arm, q in goals.items()}
+    links = {arm: ctx.kinematics.link_poses(arm, q) for arm, q in goals.items()}
+    table = ctx.cfg.scene.table.top_z
+    for arm, poses in links.items():
+        if lowest_link_z(poses) < table + clearance:
+            return f"the arm {arm} meets the table"
+    segments = {arm: chain_segments(poses) for arm, poses in links.items()}
     tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
     return clash(segments, tcps, held, clearance, finger_halves)
 

@@ -66,3 +66,14 @@ def test_a_piece_held_by_one_arm_against_the_other_arms_forearm_is_a_clash(cell)
     assert clash(segments, tcps, {"left": np.zeros((0, 3)), "right": touching}, 0.005) == \
         "left touches the piece right holds"
     assert clash(segments, tcps, {"left": np.zeros((0, 3)), "right": apart}, 0.005) is None
+
+
+def test_an_arm_folded_down_onto_the_table_reaches_below_it_and_the_start_pose_does_not(cell):
+    from skills.arm_clearance import lowest_link_z
+
+    cfg, kin = cell
+    q0 = np.asarray(cfg.arms[0].q0, dtype=float)
+    assert lowest_link_z(kin.link_poses("left", q0)) > cfg.scene.table.top_z + 0.1
+    folded = q0.copy()
+    folded[1], folded[3] = 1.5, -1.0  # shoulder pitched forward, elbow bent down: the wrist goes into the table
+    assert lowest_link_z(kin.link_poses("left", folded)) < cfg.scene.table.top_z
