@@ -11,9 +11,10 @@ when the residual says the piece slipped); `oracle` reads it from the simulator.
 the assembled object is turned about the disassembly direction (which keeps the seams facing along the
 line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
 until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and each
-arm and the other piece clear of each other at both (skills/arm_clearance.py). Failing that, the first
-pose reached at both; else the first reached at the gap (`assemble` then goes along the line as far as
-the arms reach). The pieces are carried first to `standoff_m` further apart, then together along the
+arm and the other piece clear of each other at both, and no arm's links down in the table
+(skills/arm_clearance.py). Failing that, the pose reached at both that fits best; else the first reached at
+the gap with nothing meeting there, else the first reached at the gap (`assemble` then goes along the line
+as far as the arms reach). The pieces are carried first to `standoff_m` further apart, then together along the
 line, so the two arms' joint-space motions do not sweep a hand through the other piece.
 
 A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
@@ -32,7 +33,7 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
-from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
+from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses, clash_at,
                                 fingers_on_pieces, fit_at, goals_at)
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
@@ -125,11 +126,12 @@ class AlignSkill(Skill):
         fingers where they hold the pieces) or an arm and the other piece coming within `WIDE_M` of each
         other at either (skills/align/reach.py); failing that, the first with the best fit found (clear
         by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
-        something meeting at the gap), then the first reached at the gap only."""
+        something meeting at the gap), then the first reached at the gap only with nothing meeting there (the
+        arms, the hands, the pieces, the table), else the first reached at the gap only."""
         ctx = self.ctx
         self._held_back = ""  # what met at every pose of the latest search, for `run`'s failure reason
         best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
-        reachable = None
+        reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
         for M, roll in alignment_poses(planned, direction):
@@ -139,6 +141,9 @@ class AlignSkill(Skill):
                 continue
             reachable = reachable or (M, roll, targets, goals)
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
+                if clear_at_gap is None and clash_at(ctx, M, direction, goals, self.params.gap_m,
+                                                     self.params.clearance_m, halves) is None:
+                    clear_at_gap = (M, roll, targets, goals)
                 continue
             fit, why = fit_at(ctx, M, direction, self.params.gap_m, goals, assembled, self.params.clearance_m, halves)
             if fit == CLEAR_WIDE:
@@ -151,9 +156,9 @@ class AlignSkill(Skill):
                     ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
             self._held_back = f"; at every alignment pose something meets ({max(clashes, key=clashes.get)})"
         if not best and reachable is not None:
-            ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap",
-                    "WARN")
-        return best[max(best)] if best else reachable
+            ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap"
+                    + (" with nothing meeting there" if clear_at_gap else ", where something meets"), "WARN")
+        return best[max(best)] if best else (clear_at_gap or reachable)
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
