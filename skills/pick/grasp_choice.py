@@ -47,18 +47,29 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
 
     room = Clearance(ctx, poses)
     parts = ctx.task.parts
-    held_hands = {arm: (X, parts[arm]) for arm, X in held.items() if arm in parts}
+    held_hands = {("held", arm): (arm, X, parts[arm]) for arm, X in held.items() if arm in parts}
 
     def clearing(combo: tuple[int, ...]) -> bool:
-        grasps = [options[arm][k][1] for arm, k in zip(active, combo)]
-        return all(room.of_pieces(arm, g) for arm, g in zip(active, grasps)) and room.of_each_other(
-            {**held_hands, **{arm: (g.X_WG, g.part) for arm, g in zip(active, grasps)}})
+        chosen = {(arm, k): (arm, options[arm][k][1].X_WG, options[arm][k][1].part) for arm, k in zip(active, combo)}
+        return all(room.of_pieces(key, *hand) for key, hand in chosen.items()) and \
+            room.of_each_other({**held_hands, **chosen})
 
-    sets = [(combo, clearing(combo)) for combo in candidate_sets([len(options[arm]) for arm in active])]
-    sets.sort(key=lambda s: not s[1])  # stable: the diagonal order within each group
+    def sets():
+        """(combo, whether its hands clear): those that clear first, each group in `candidate_sets`'
+        order, worked out only as far as the search below goes."""
+        order = candidate_sets([len(options[arm]) for arm in active])
+        cleared = {}
+        for combo in order:
+            cleared[combo] = clearing(combo)
+            if cleared[combo]:
+                yield combo, True
+        for combo in order:  # the first pass has judged them all by now
+            if not cleared[combo]:
+                yield combo, False
+
     fits: list[int] = []
     best: tuple[tuple[int, bool], tuple[int, ...]] | None = None
-    for combo, clear in sets:
+    for combo, clear in sets():
         if not all(reachable(arm, k) is not None for arm, k in zip(active, combo)):
             continue
         fit = UNREACHABLE
@@ -119,39 +130,37 @@ class Clearance:
     pieces (assembly drives them towards this hand). Hands and pieces expressed in the unbroken object's
     frame (each piece's frame is that frame, so this is where they will be once assembled) must not
     overlap; each hand's fingers closed on its piece, as they are then (open, the fingers of two hands
-    holding small pieces side by side would overlap where the closed ones do not). Each grasp's own
-    check against the other pieces is made once; pairs of hands are cheap."""
+    holding small pieces side by side would overlap where the closed ones do not). A hand is named by a
+    key (an option of an arm, a held hand); its placement and its check against the other pieces are
+    made once per key."""
 
     def __init__(self, ctx: SkillContext, poses: dict[str, np.ndarray]) -> None:
         self.ctx, self.poses = ctx, poses
-        self._hands: dict[int, tuple[np.ndarray, float] | None] = {}
-        self._alone: dict[int, bool] = {}
+        self._placed: dict[object, tuple[np.ndarray, float] | None] = {}
+        self._alone: dict[object, bool] = {}
 
-    def hand(self, arm: str, X_WG: np.ndarray, part: str) -> tuple[np.ndarray, float] | None:
+    def placed(self, key: object, arm: str, X_WG: np.ndarray, part: str) -> tuple[np.ndarray, float] | None:
         """(TCP pose in the object frame, where its fingers stop), None where the piece's pose is unknown."""
-        key = id(X_WG)
-        if key not in self._hands:
-            self._hands[key] = None
+        if key not in self._placed:
+            self._placed[key] = None
             if part in self.poses:
                 hand = inverse(self.poses[part]) @ X_WG
-                self._hands[key] = (hand, finger_half(self.ctx, arm, inverse(hand)))
-        return self._hands[key]
+                self._placed[key] = (hand, finger_half(self.ctx, arm, inverse(hand)))
+        return self._placed[key]
 
-    def of_pieces(self, arm: str, grasp: GraspPose) -> bool:
+    def of_pieces(self, key: object, arm: str, X_WG: np.ndarray, part: str) -> bool:
         """The hand clears the other pieces all along the way in."""
-        key = id(grasp.X_WG)
         if key not in self._alone:
-            placed = self.hand(arm, grasp.X_WG, grasp.part)
+            placed = self.placed(key, arm, X_WG, part)
             shape = self.ctx.task.imaginary_points
             self._alone[key] = placed is None or clear_once_assembled(
-                placed[0], [points for part, points in shape.items() if part != grasp.part], [],
+                placed[0], [points for name, points in shape.items() if name != part], [],
                 _assembly_sweep(self.ctx, arm), HAND_CLEARANCE_M, placed[1])
         return self._alone[key]
 
-    def of_each_other(self, hands: dict[str, tuple[np.ndarray, str]]) -> bool:
-        """The hands (arm -> (TCP pose in the world, its piece)) clear each other once assembled."""
-        placed = [self.hand(arm, X, part) for arm, (X, part) in hands.items()]
-        known = [p for p in placed if p is not None]
+    def of_each_other(self, hands: dict[object, tuple[str, np.ndarray, str]]) -> bool:
+        """The hands (key -> (arm, TCP pose in the world, its piece)) clear each other once assembled."""
+        known = [p for p in (self.placed(key, *hand) for key, hand in hands.items()) if p is not None]
         return not any(hands_collide(a[0], b[0], HAND_CLEARANCE_M, (a[1], b[1]))
                        for i, a in enumerate(known) for b in known[i + 1:])
 
