@@ -50,13 +50,13 @@ def hold(robot: Backend, seconds: float, q: dict[str, np.ndarray] | None = None)
     return sent
 
 
-def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
-    """Track a ruckig trajectory of `arm` to `goal` (the others hold); the largest gap between the set
-    point and the measured position, and where the others were."""
+def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Track a ruckig trajectory of `arm` to `goal` (the others hold); the gap between the set point and
+    the measured position at each tick, and where the others were."""
     others = {a: robot.read(a).q.copy() for a in robot.arms}
     traj = JointTrajectory(DT, LimitsConfig(), others[arm])
     traj.move_to(goal, speed=0.5)
-    worst, last = 0.0, traj.q.copy()
+    gaps, last = [], traj.q.copy()
     while not traj.finished:
         traj.step()
         robot.command(arm, JointCommand(traj.q, traj.dq))
@@ -64,11 +64,11 @@ def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[float, dict[str,
             if other != arm:
                 robot.command(other, JointCommand(others[other], np.zeros(7)))
         robot.wait_tick()
-        worst = max(worst, float(np.abs(robot.read(arm).q - last).max()))
+        gaps.append(float(np.abs(robot.read(arm).q - last).max()))
         last = traj.q.copy()
     others[arm] = goal
     hold(robot, 0.3, others)
-    return worst, others
+    return np.array(gaps), others
 
 
 def test_the_state_after_start_is_q0(backend):
@@ -96,13 +96,19 @@ def test_invalid_commands_raise(backend):
 def test_a_ruckig_trajectory_is_tracked_and_the_other_arm_does_not_move(backend):
     q_right = backend.read("right").q.copy()
     goal = backend.read("left").q + np.r_[0.3, -0.2, 0.0, 0.2, 0.0, 0.0, 0.3]
-    worst, _ = follow(backend, "left", goal)
-    assert worst < 0.05, f"set point and measured position were {worst:.3f} rad apart"
-    for _ in range(10):  # settles (a loaded machine can delay a few set points past their timeout)
-        if np.abs(backend.read("left").q - goal).max() < 5e-3:
+    gaps, _ = follow(backend, "left", goal)
+    # At 1 rad/s, 0.03 rad is 30 ms of lag. On two loaded cores franky-sim runs at about half the wall clock and
+    # its process, or a bridge, can stall for tens of ms (gaps up to 0.12 rad were seen at single ticks), so the
+    # bound is on the median gap: an arm that does not follow (it holds, or lags by a tenth of a second) fails it.
+    median = float(np.median(gaps))
+    assert median < 0.03, f"set point and measured position were {median:.3f} rad apart (median over the ticks)"
+    # Settles (a loaded machine can delay a few set points past their timeout) to within 0.01 rad: joint 7's
+    # stiffness of 50 N m/rad against franky-sim's static friction leaves ~5 mrad, as a real Panda would.
+    for _ in range(10):
+        if np.abs(backend.read("left").q - goal).max() < 1e-2:
             break
         hold(backend, 0.1, {"left": goal, "right": q_right})
-    assert np.abs(backend.read("left").q - goal).max() < 5e-3
+    assert np.abs(backend.read("left").q - goal).max() < 1e-2
     assert np.abs(backend.read("right").q - q_right).max() < 2e-3, "cross-talk: the right arm moved"
     assert not backend.health("left").stale
 
