@@ -1,6 +1,7 @@
 """Real short runs to review, each made once per session (in-process, on the Drake sim): a motion-only run
 that succeeds, one interrupted in its second state, a pick failure and an align failure, both forced by
-the config so that they fail the same way whatever the grasps do."""
+the config so that they fail the same way whatever the grasps do: pick by a finger-gap check no grasp
+passes, align (seed 2 picks both pieces at its first attempt) by a miss no carry closes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,11 +15,11 @@ from runtime.stop import StopFlag
 ROOT = Path(__file__).resolve().parents[3]
 MOVE_YAML = ROOT / "configs" / "move.yaml"
 ROBOT_YAML = ROOT / "robot.yaml"
-# A finger-gap check no grasp passes (the fingers cannot stay 80 mm apart on a piece): pick fails whatever
-# the grasps; for the align failure its failure leads on to align, which then has no pieces to carry.
-NO_GRASP_PASSES = ["seed=0", "task.states.pick.params.min_finger_gap_m=0.08"]
-PICK_FAILURE = [*NO_GRASP_PASSES, "task.states.pick.retries=1"]
-ALIGN_FAILURE = [*NO_GRASP_PASSES, "task.states.pick.retries=0", "task.states.pick.transitions.failed=align"]
+# The fingers cannot stay 80 mm apart on a piece: pick fails whatever the grasps.
+PICK_FAILURE = ["seed=0", "task.states.pick.params.min_finger_gap_m=0.08", "task.states.pick.retries=1"]
+# The pieces carried to their alignment poses and corrected from the measured in-hand poses, then judged
+# against a miss of 0.1 mm (the corrections stop at 3 mm / 2 deg): align fails on its own check.
+ALIGN_FAILURE = ["seed=2", "task.states.align.params.max_miss_m=0.0001", "task.max_sim_time_s=30"]
 
 
 def episode(tmp_path_factory, config: Path, overrides: list[str], stop: StopFlag | None = None,

@@ -25,13 +25,16 @@ def test_pick_failure_names_the_grasp_checks(pick_failure):
     assert any(m.what.startswith("failure in pick") for m in r.moments)
 
 
-def test_align_failure_is_named_after_a_pick_that_led_on_to_it(align_failure):
+def test_align_failure_is_named_with_the_measured_misses(align_failure):
     r = review(load_run(align_failure))
-    assert [(s.state, s.outcome, s.target) for s in r.timeline] == [("pick", "failed", "align"), ("align", "failed", "fail")]
-    assert r.failure.state == "align" and r.failure.phase == "align" and "run pick first" in r.failure.reason
+    assert [(s.state, s.outcome) for s in r.timeline] == [("pick", "succeeded"), ("align", "failed")]
+    assert r.failure.state == r.failure.phase == "align" and "stayed off their alignment targets" in r.failure.reason
     assert r.failure.start == pytest.approx(r.timeline[1].start) and r.failure.attempts == 1
-    assert r.failure.evidence["signals"]["target_misses"] == {"left": [], "right": []}
-    assert "no in-hand measurement" in " ".join(r.failure.evidence["findings"])
+    misses = r.failure.evidence["signals"]["target_misses"]
+    for arm in ("left", "right"):  # measured after the carry and after each correction, from the recording
+        assert misses[arm] and all(r.timeline[1].start < m["time"] <= r.timeline[1].end for m in misses[arm])
+        assert misses[arm][-1]["mm"] > 0.1 and f"{arm} " in r.failure.reason
+    assert any("pieces off their targets" in e.text for e in r.failure.events)
     assert not any(e.text.startswith("pick") for e in r.failure.events)  # only the phase's own events
 
 

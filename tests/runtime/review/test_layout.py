@@ -25,4 +25,5 @@ def test_json_is_one_object_matching_the_verdict(align_failure, capsys):
     out = json.loads(capsys.readouterr().out)
     verdict = json.loads((align_failure / "verdict.json").read_text())
     assert out["status"] == verdict["status"] and out["failure"]["state"] == verdict["failed_state"] == "align"
-    assert out["failure"]["evidence"]["signals"]["target_misses"] == {"left": [], "right": []}
+    misses = out["failure"]["evidence"]["signals"]["target_misses"]
+    assert set(misses) == {"left", "right"} and all(misses.values())

@@ -72,4 +72,4 @@ def test_report_of_real_failures(pick_failure, align_failure, tmp_path):
         assert kind == "image/jpeg" and Image.open(io.BytesIO(base64.b64decode(data))).size[0] > 100
     assert len(page.all("img")) == 2
     assert f"runtime review {pick_failure} --open" in text and "fingers closed" in text
-    assert "run pick first" in text
+    assert "stayed off their alignment targets" in text
