@@ -6,7 +6,8 @@ to it, turned in 60 deg steps. At real scale the pieces are thin shells and a gr
 material (a rim, an edge, a handle) with the fingers: each sampled point's six x-axis turns are checked
 against the camera's cloud (`finger_fit`: material between the pads narrower than the opening, nothing
 where the open fingers or the palm come down) and the best-fitting turn is kept; each candidate (a retry)
-is a NEW point. When no sampled point fits, the paper's six turns at one point are the candidates. When
+is a NEW point. When no sampled point fits, the grasps that fit but would let the piece pivot, and when
+none does either, the paper's six turns at one point are the candidates. When
 the observation says where each part lies (`poses`, registered by the runtime), the fingers are checked
 against the complete part, its unseen underside included. Alignment: the assembled object
 (the imaginary shape, else the observed parts) lifted above the parts and turned about horizontal axes
@@ -59,11 +60,11 @@ def finger_fit(X_WG: np.ndarray, part: np.ndarray, obstacles: np.ndarray, floor_
 
 
 def finger_fits(X_WG: np.ndarray, part: np.ndarray, obstacles: Callable[[], np.ndarray],
-                floor_z: float) -> list[float | None]:
+                floor_z: float, steady: bool = True) -> list[float | None]:
     """`finger_fit` of K turns at D TCP positions at once: grasps X_WG (D, K, 4, 4), those of one turn
     with one rotation; scores in the order of X_WG.reshape(-1, 4, 4). `part` and `obstacles()` may hold
     only the points the checks can see (each check is point by point, in each grasp's frame);
-    `obstacles` is asked only if some grasp's pads fit."""
+    `obstacles` is asked only if some grasp's pads fit. `steady=False` leaves out the pivot check."""
     depths, turns = X_WG.shape[:2]
     rotations, positions = X_WG[0, :, :3, :3], X_WG[:, 0, :3, 3]
     offsets = np.stack([part - t for t in positions]).reshape(-1, 3)  # as (part - t) for each TCP position
@@ -77,7 +78,8 @@ def finger_fits(X_WG: np.ndarray, part: np.ndarray, obstacles: Callable[[], np.n
     at_pads = PointSets(own, grasp, turns * depths) if pads.all() else PointSets(own[pads], grasp[pads], turns * depths)
     lo, hi = -at_pads.max(-at_pads.points[:, 1]), at_pads.max(at_pads.points[:, 1])
     fits = (at_pads.sizes >= MIN_PAD_POINTS) & ~(hi - lo > MAX_SPAN_M)
-    fits &= contacts_hold_without_pivot(pad_contacts(at_pads))
+    if steady:
+        fits &= contacts_hold_without_pivot(pad_contacts(at_pads))
     scores: list[float | None] = [None] * (turns * depths)
     if not fits.any():
         return scores
@@ -182,12 +184,13 @@ class _FingerChecks:
         self._material_sq, self._obstacles_sq = (np.einsum("ij,ij->i", p, p) for p in (material, obstacles))
 
     def scores(self, X_WG: np.ndarray, contact: np.ndarray, approach: np.ndarray,
-               depths_m: list[float]) -> list[float | None]:
+               depths_m: list[float], steady: bool = True) -> list[float | None]:
         """`finger_fits` of grasps (D, K, 4, 4) approaching `contact` along `approach`, their TCPs
         `depths_m` (D,) past it."""
         material = _ApproachLine(self._material, self._material_sq, contact, approach)
         return finger_fits(X_WG, material.near(depths_m, PAD_REGION), lambda: _ApproachLine(
-            self._obstacles, self._obstacles_sq, contact, approach).near(depths_m, OBSTACLE_REGIONS), self._floor_z)
+            self._obstacles, self._obstacles_sq, contact, approach).near(depths_m, OBSTACLE_REGIONS), self._floor_z,
+            steady)
 
 
 class HeuristicParams(BaseModel):
@@ -342,6 +345,17 @@ class HeuristicPolicy(Policy):
         obstacles = material if obstacles is None else obstacles
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
         checks = _FingerChecks(material, obstacles, floor)
+        # Grasps that hold without pivoting; where no sampled point has one, those that only pivot (a piece
+        # that swings in the hand still comes along; fingers that land on material close on nothing).
+        fitting = self._fitting(part, cloud, eligible, rng, checks, registered, steady=True) or \
+            self._fitting(part, cloud, eligible, rng, checks, registered, steady=False)
+        return fitting[:p.n_candidates] or first
+
+    def _fitting(self, part: str, cloud: PartCloud, eligible: np.ndarray, rng: np.random.Generator,
+                 checks: _FingerChecks, registered: Registered | None, steady: bool) -> list[GraspPose]:
+        """Up to `n_candidates` new points' best-fitting grasps, sampled over `fit_tries` points (see
+        `grasp_candidates`); `steady`: as for `finger_fits`."""
+        p = self.params
         step = max(1, round(360.0 / p.candidate_step_deg))
         depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]  # the deeper ones if none fits
         fitting: list[GraspPose] = []
@@ -353,7 +367,7 @@ class HeuristicPolicy(Policy):
             contact = np.asarray(cloud.points[index], dtype=np.float64)
             rotations = _turn_rotations(approach, _random_perpendicular(approach, rng), step, p.candidate_step_deg)
             poses = self._turn_poses(rotations, contact, approach, depths)
-            scores = checks.scores(poses, contact, approach, depths)
+            scores = checks.scores(poses, contact, approach, depths, steady)
             turns = next(([GraspPose(part=part, X_WG=X_WG.copy(), contact_point=contact, score=score)
                            for X_WG, score in zip(at_depth, scores[d * step:(d + 1) * step]) if score is not None]
                           for d, at_depth in enumerate(poses)
@@ -366,7 +380,7 @@ class HeuristicPolicy(Policy):
         if registered is not None:  # those that clear the other piece first, each group by lever
             order = sorted(range(len(fitting)), key=lambda i: (not clear[i], _lever(fitting[i].X_WG, registered.centre)))
             fitting = [fitting[i] for i in order]
-        return fitting[:p.n_candidates] or first
+        return fitting
 
     # -- alignment -----------------------------------------------------------------------------------
     def alignment(self, obs: Observation, names: tuple[str, str], rng: np.random.Generator

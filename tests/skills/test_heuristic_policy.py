@@ -172,6 +172,32 @@ def test_finger_fit_rejects_a_wide_face_and_fingertips_below_the_floor():
     assert finger_fit(rim, cup.points, cup.points, 0.085) is None
 
 
+def bar_on_legs(centre, radius=0.0015, n=3000, seed=7) -> PartCloud:
+    """A 3 mm rod 5 cm above the table on two legs: whatever pinches it presses it along one line."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 2 * np.pi, n)
+    normals = np.column_stack([np.zeros(n), np.cos(a), np.sin(a)])
+    bar = np.column_stack([rng.uniform(-0.06, 0.06, n), np.zeros(n), np.full(n, 0.05)]) + radius * normals
+    legs = np.column_stack([rng.choice([-0.08, 0.08], 400), np.zeros(400), rng.uniform(0.0, 0.05, 400)])
+    leg_normals = np.column_stack([np.sign(legs[:, 0]), np.zeros(400), np.zeros(400)])
+    return PartCloud(points=np.concatenate([bar, legs]) + centre, normals=np.concatenate([normals, leg_normals]))
+
+
+def test_where_nothing_holds_without_pivoting_the_candidates_still_straddle_material():
+    from skills.policies.heuristic import finger_fits
+    bar = bar_on_legs(np.array([0.5, -0.15, 0.0]))
+    policy = HeuristicPolicy(HeuristicParams(n_candidates=6))
+    options = policy.grasp_candidates("piece_0", bar, np.random.default_rng(0))
+    contacts = np.array([g.contact_point for g in options])
+    assert len(options) >= 2 and np.ptp(contacts, axis=0).max() > 0.01, "new points, not the turns at one"
+    for g in options:
+        assert finger_fit(g.X_WG, bar.points, bar.points, 0.0) is None, "a rod pinched along one line pivots"
+        assert finger_fits(g.X_WG[None, None], bar.points, lambda: bar.points, 0.0, steady=False)[0] is not None
+        G = (bar.points - g.X_WG[:3, 3]) @ g.X_WG[:3, :3]
+        between = G[(np.abs(G[:, 0]) <= 0.01) & (np.abs(G[:, 2]) <= 0.012) & (np.abs(G[:, 1]) < 0.04)]
+        assert len(between) >= 3 and np.ptp(between[:, 1]) < 0.03, "the fingers straddle the rod"
+
+
 def _lip(centre, z, r_in=0.062, r_out=0.085, n=1500, seed=3) -> np.ndarray:
     """A flat ring standing off a cup's outer wall at height z, where a finger outside the wall comes
     down: material the camera above does not see in this test (as it misses a piece's underside)."""
