@@ -6,8 +6,8 @@ to it, turned in 60 deg steps. At real scale the pieces are thin shells and a gr
 material (a rim, an edge, a handle) with the fingers: each sampled point's six x-axis turns are checked
 against the camera's cloud (`finger_fit`: material between the pads narrower than the opening, nothing
 where the open fingers or the palm come down) and the best-fitting turn is kept; each candidate (a retry)
-is a NEW point. When no sampled point fits, the grasps that fit but would let the piece pivot, and when
-none does either, the paper's six turns at one point are the candidates. When
+is a NEW point. When no sampled point fits, the grasps that fit but would let the piece pivot are the
+candidates, followed by the paper's six turns at one point where they are fewer than `n_candidates`. When
 the observation says where each part lies (`poses`, registered by the runtime), the fingers are checked
 against the complete part, its unseen underside included. Alignment: the assembled object
 (the imaginary shape, else the observed parts) lifted above the parts and turned about horizontal axes
@@ -346,10 +346,13 @@ class HeuristicPolicy(Policy):
         floor = float(cloud.points[:, 2].min())  # the part lies on the table: its lowest observed point
         checks = _FingerChecks(material, obstacles, floor)
         # Grasps that hold without pivoting; where no sampled point has one, those that only pivot (a piece
-        # that swings in the hand still comes along; fingers that land on material close on nothing).
-        fitting = self._fitting(part, cloud, eligible, rng, checks, registered, steady=True) or \
-            self._fitting(part, cloud, eligible, rng, checks, registered, steady=False)
-        return fitting[:p.n_candidates] or first
+        # that swings in the hand still comes along; fingers that land on material close on nothing), and
+        # after too few of those the unchecked turns, so that a retry has something left to try.
+        steady = self._fitting(part, cloud, eligible, rng, checks, registered, steady=True)
+        if steady:
+            return steady[:p.n_candidates]
+        pivoting = self._fitting(part, cloud, eligible, rng, checks, registered, steady=False)[:p.n_candidates]
+        return pivoting + first[:p.n_candidates - len(pivoting)]
 
     def _fitting(self, part: str, cloud: PartCloud, eligible: np.ndarray, rng: np.random.Generator,
                  checks: _FingerChecks, registered: Registered | None, steady: bool) -> list[GraspPose]:
