@@ -33,8 +33,8 @@ from pydantic import Field
 
 from models.planner import PlanningError
 from skills.align.draw import log_alignment
-from skills.align.reach import (CLEAR, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses, clash_at,
-                                fingers_on_pieces, fit_at, goals_at)
+from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
+                                clash_at, fingers_on_pieces, fit_at, goals_at)
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
@@ -43,6 +43,11 @@ from skills.task_state import Alignment
 
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
+    # Where something meets at every alignment pose `gap_m` apart (two hands holding near the seams), the
+    # pieces are held this much further apart, the first of these at which nothing meets: carried into
+    # each other's way the hands knock the pieces in the grip (a piece then turned 30-60 deg in the hand,
+    # and was lost while correcting), where the push from further away stops at the first contact.
+    wider_gaps_m: tuple[Annotated[float, Field(gt=0.0, le=0.3)], ...] = (0.1, 0.15)
     clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005  # arms, hands and the other piece keep this apart
     standoff_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.1  # carried first this much further apart (0: straight there)
     speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
@@ -86,7 +91,7 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces in the hands: {exc}")
         direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
-        found = self._reachable_alignment(plan.alignment, direction, in_hand)
+        found = self._alignment_with_room(plan.alignment, direction, in_hand)
         if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")
@@ -106,8 +111,9 @@ class AlignSkill(Skill):
             return Result.fail("the pieces stayed off their alignment targets by " + ", ".join(
                 f"{arm} {dp * 1000:.0f} mm {dq:.0f} deg" for arm, (dp, dq) in misses.items()) +
                 f" (more than max_miss_m = {p.max_miss_m * 1000:g} mm){self._held_back}")
-        ctx.task.alignment = Alignment(M, direction, in_hand, p.gap_m, roll)
-        return Result.ok(f"aligned (turned {roll} deg about the direction)")
+        ctx.task.alignment = Alignment(M, direction, in_hand, self._gap, roll)
+        wider = f", the pieces {self._gap * 100:g} cm apart" if self._gap != p.gap_m else ""
+        return Result.ok(f"aligned (turned {roll} deg about the direction{wider})")
 
     def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                   goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
@@ -117,9 +123,28 @@ class AlignSkill(Skill):
         motions from the table to the alignment pose can sweep one hand through the other piece)."""
         if self.params.standoff_m <= 0.0:
             return None
-        return goals_at(self.ctx, M, direction, self.params.gap_m + self.params.standoff_m, in_hand, goals)
+        return goals_at(self.ctx, M, direction, self._gap + self.params.standoff_m, in_hand, goals)
+
+    def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                             ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
+        """`_reachable_alignment` at `gap_m`; where something meets there at every pose, at the first of
+        `wider_gaps_m` with a pose where nothing meets at that gap (`self._gap`: the gap chosen)."""
+        self._gap = self.params.gap_m
+        found = self._reachable_alignment(planned, direction, in_hand)
+        if found is None or self._room:
+            return found
+        held_back = self._held_back
+        for gap in (g for g in self.params.wider_gaps_m if g > self.params.gap_m):
+            self._gap = gap
+            wider = self._reachable_alignment(planned, direction, in_hand, log=False)
+            if wider is not None and self._room:
+                self.ctx.log(f"align: nothing meets with the pieces {gap * 100:g} cm apart; aligning there", "WARN")
+                return wider
+        self._gap, self._held_back = self.params.gap_m, held_back
+        return found
 
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+                             log: bool = True
                              ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
         """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
         moved one both arms reach, there and at the assembled pose, without the arms, the hands (their
@@ -128,34 +153,38 @@ class AlignSkill(Skill):
         by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
         something meeting at the gap), then the first reached at the gap only with nothing meeting there (the
         arms, the hands, the pieces, the table), else the first reached at the gap only."""
-        ctx = self.ctx
+        ctx, gap = self.ctx, self._gap
         self._held_back = ""  # what met at every pose of the latest search, for `run`'s failure reason
+        self._room = False  # the pose found has nothing meeting at the gap
         best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
         for M, roll in alignment_poses(planned, direction):
-            targets = gripper_targets(piece_targets(M, direction, self.params.gap_m, ctx.arms), in_hand)
+            targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
             if any(q is None for q in goals.values()):
                 continue
             reachable = reachable or (M, roll, targets, goals)
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
-                if clear_at_gap is None and clash_at(ctx, M, direction, goals, self.params.gap_m,
+                if clear_at_gap is None and clash_at(ctx, M, direction, goals, gap,
                                                      self.params.clearance_m, halves) is None:
                     clear_at_gap = (M, roll, targets, goals)
                 continue
-            fit, why = fit_at(ctx, M, direction, self.params.gap_m, goals, assembled, self.params.clearance_m, halves)
+            fit, why = fit_at(ctx, M, direction, gap, goals, assembled, self.params.clearance_m, halves)
             if fit == CLEAR_WIDE:
+                self._room = True
                 return M, roll, targets, goals
             best.setdefault(fit, (M, roll, targets, goals))
             if why is not None:
                 clashes[why] = clashes.get(why, 0) + 1
         if clashes and max(best, default=UNREACHABLE) < CLEAR:
-            ctx.log("align: at every alignment pose both arms reach, something meets (" +
-                    ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
+            if log:
+                ctx.log("align: at every alignment pose both arms reach, something meets (" +
+                        ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
             self._held_back = f"; at every alignment pose something meets ({max(clashes, key=clashes.get)})"
-        if not best and reachable is not None:
+        self._room = max(best, default=UNREACHABLE) >= CLEAR_AT_GAP or (not best and clear_at_gap is not None)
+        if not best and reachable is not None and log:
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap"
                     + (" with nothing meeting there" if clear_at_gap else ", where something meets"), "WARN")
         return best[max(best)] if best else (clear_at_gap or reachable)
@@ -173,7 +202,7 @@ class AlignSkill(Skill):
             except PlanningError as exc:
                 ctx.log(f"align: no correction ({exc})", "WARN")
                 break
-            pieces = piece_targets(M, direction, p.gap_m, ctx.arms)
+            pieces = piece_targets(M, direction, self._gap, ctx.arms)
             misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in ctx.arms}
             ctx.log("align: pieces off their targets by " + ", ".join(
                 f"{arm} {dp * 1000:.1f} mm {dq:.1f} deg" for arm, (dp, dq) in misses.items()))

@@ -75,3 +75,15 @@ def test_a_timeout_ends_the_episode_in_its_phase(box_overrides, tmp_path):
     assert v.failed_state == "pick" and v.failed_phase == "pick"
     assert v.transitions[-1]["outcome"] == "timed_out"
     assert "timed out" in v.reason
+
+
+def test_where_something_meets_at_the_gap_the_pieces_are_aligned_further_apart_and_still_assembled(box_overrides,
+                                                                                                    tmp_path):
+    # Held 5 cm clear of everything, the box's halves meet at every pose 0 cm apart: align takes the first of
+    # the wider gaps at which nothing does, and the push from there assembles them.
+    align = "task.states.align.params"
+    v = _run(box_overrides, tmp_path, [f"{align}.gap_m=0.0", f"{align}.clearance_m=0.05",
+                                       f"{align}.wider_gaps_m=[0.12, 0.2]"]).verdict
+    assert [t["state"] for t in v.transitions if t["outcome"] == "succeeded"] == ["pick", "align", "assemble"]
+    assert v.transitions[1]["reason"].endswith("the pieces 12 cm apart)"), v.transitions[1]
+    assert v.success_paper and v.delta_p_m < 0.03, (v.delta_p_m, v.delta_q_deg)
