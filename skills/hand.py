@@ -216,6 +216,13 @@ def assembly_sweep(direction: np.ndarray, sign: float, length: float = SWEEP_M, 
     return np.outer(np.linspace(0.0, length, steps), sign * d / np.linalg.norm(d))
 
 
+def on_own_side(hand: np.ndarray, normal: np.ndarray, offset: float, margin: float) -> bool:
+    """Whether a hand at TCP pose `hand` (its boxes, fingers open) lies wholly where normal . p >= offset +
+    `margin`: two hands on either side of one plane (the seam's, once assembled) cannot meet."""
+    corners = HAND_CORNERS @ hand[:3, :3].T + hand[:3, 3]
+    return bool(np.all(corners @ normal >= offset + margin))
+
+
 def clear_once_assembled(hand: np.ndarray, other_pieces: list[np.ndarray], other_hands: list[np.ndarray],
                          sweep: np.ndarray, margin: float, finger_half: float = FINGER_OPEN_HALF,
                          other_halves: list[float] | None = None) -> bool:

@@ -29,7 +29,7 @@ from perception.observation import Observation, PartCloud
 from skills.geometry import rotation_about, rotation_between, unit
 from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
                          PALM_HALF_Y, PointSets, assembly_sweep, clear_once_assembled, contacts_hold_without_pivot,
-                         pad_contacts, pregrasp_widths)
+                         on_own_side, pad_contacts, pregrasp_widths)
 
 # The Panda hand in its TCP frame (z the approach, y the finger line), as `pick` opens it.
 MAX_SPAN_M = 0.068  # the widest material between the pads: 80 mm opening less the margins
@@ -220,12 +220,14 @@ class HeuristicParams(BaseModel):
 @dataclass(frozen=True)
 class Registered:
     """A part as registration placed it: its complete points (world), its centre (of the surface points:
-    about the centre of mass of a thin shell), and whether a grasp (TCP pose) keeps the hand clear of
-    the other piece once assembled."""
+    about the centre of mass of a thin shell), whether a grasp (TCP pose) keeps the hand clear of the
+    other piece once assembled, and whether it keeps the whole hand on the part's side of the seam there
+    (so that it cannot meet the other piece's hand, wherever that one holds)."""
 
     points: np.ndarray
     centre: np.ndarray
     clears: Callable[[np.ndarray], bool]
+    own_side: Callable[[np.ndarray], bool]
 
 
 def _lever(X_WG: np.ndarray, centre: np.ndarray) -> float:
@@ -363,6 +365,7 @@ class HeuristicPolicy(Policy):
         depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]  # the deeper ones if none fits
         fitting: list[GraspPose] = []
         clear: list[bool] = []  # per fitting candidate: its hand clears the other piece once assembled
+        separate: list[bool] = []  # ... and stays on its part's side of the seam
         for _ in range(p.fit_tries):
             if sum(clear) == p.n_candidates:
                 break
@@ -378,10 +381,13 @@ class HeuristicPolicy(Policy):
             if not turns or any(np.linalg.norm(contact - g.contact_point) <= MIN_CANDIDATE_SPACING_M for g in fitting):
                 continue
             clearing = [g for g in turns if registered is None or registered.clears(g.X_WG)]
-            fitting.append(max(clearing or turns, key=lambda g: g.score))
+            apart = [g for g in clearing if registered.own_side(g.X_WG)] if registered is not None else []
+            fitting.append(max(apart or clearing or turns, key=lambda g: g.score))
             clear.append(bool(clearing))
-        if registered is not None:  # those that clear the other piece first, each group by lever
-            order = sorted(range(len(fitting)), key=lambda i: (not clear[i], _lever(fitting[i].X_WG, registered.centre)))
+            separate.append(bool(apart))
+        if registered is not None:  # those that clear the other piece first (hands apart first), each by lever
+            order = sorted(range(len(fitting)), key=lambda i: (not clear[i], not separate[i],
+                                                               _lever(fitting[i].X_WG, registered.centre)))
             fitting = [fitting[i] for i in order]
         return fitting
 
@@ -429,6 +435,7 @@ class HeuristicPolicy(Policy):
         if not all(n in obs.poses and n in obs.imaginary for n in names):
             return {}
         d = alignment[:3, :3].T @ direction  # in the imaginary frame
+        along = {n: np.asarray(obs.imaginary[n], dtype=np.float64) @ unit(d) for n in names}
         out = {}
         for k, (part, other) in enumerate((names, names[::-1])):
             X = obs.poses[part]
@@ -436,10 +443,16 @@ class HeuristicPolicy(Policy):
             other_shape = np.asarray(obs.imaginary[other], dtype=np.float64)
             sweep = assembly_sweep(d, 1.0 if k == 1 else -1.0)
             points = shape @ X[:3, :3].T + X[:3, 3]
+            # The seam's plane across d: halfway between the facing ends of the two parts' extents along it.
+            side = 1.0 if along[part].mean() >= along[other].mean() else -1.0
+            seam = (np.percentile(side * along[part], 5) + np.percentile(side * along[other], 95)) / 2
 
             def clears(X_WG: np.ndarray, X=X, other_shape=other_shape, sweep=sweep) -> bool:
                 return clear_once_assembled(np.linalg.inv(X) @ X_WG, [other_shape], [], sweep, HAND_CLEARANCE_M)
-            out[part] = Registered(points=points, centre=points.mean(axis=0), clears=clears)
+
+            def own_side(X_WG: np.ndarray, X=X, normal=side * unit(d), seam=seam) -> bool:
+                return on_own_side(np.linalg.inv(X) @ X_WG, normal, seam, HAND_CLEARANCE_M / 2)
+            out[part] = Registered(points=points, centre=points.mean(axis=0), clears=clears, own_side=own_side)
         return out
 
     # -- the plan ------------------------------------------------------------------------------------

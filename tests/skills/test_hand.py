@@ -124,3 +124,13 @@ def test_the_palm_of_the_model_is_where_the_sim_hands_collision_hull_is():
     beside = np.array([[0.0, 0.08, -FINGER_LEN]])  # beside the open fingers, level with the palm's face
     assert not points_in_hand(beside + [0.0, 0.0, 0.003])
     assert points_in_hand(beside - [0.0, 0.0, 0.003])
+
+
+def test_a_hand_is_on_its_side_of_a_plane_only_with_all_of_it_there():
+    from skills.hand import WRIST_END, on_own_side
+    top_down = np.eye(4)
+    top_down[:3, :3] = np.diag([1.0, -1.0, -1.0])  # approach -z, fingers closing along y
+    top_down[:3, 3] = [0.1, 0.0, 0.05]
+    assert on_own_side(top_down, np.array([1.0, 0.0, 0.0]), 0.0, 0.005)  # 10 cm past the plane, 4.5 cm half-wide
+    assert not on_own_side(top_down, np.array([1.0, 0.0, 0.0]), 0.07, 0.005)  # the wrist's side reaches across
+    assert not on_own_side(top_down, np.array([0.0, 0.0, -1.0]), -0.05 - WRIST_END + 0.01, 0.0)  # along z: the wrist

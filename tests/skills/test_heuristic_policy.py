@@ -226,7 +226,7 @@ def test_registered_parts_are_checked_complete_so_the_fingers_avoid_what_the_cam
     assert misfits(plan) == 0
 
 
-def test_with_a_registered_part_the_grasps_with_the_shortest_lever_come_first():
+def test_with_a_registered_part_the_grasps_that_keep_clear_and_have_the_shortest_lever_come_first():
     from skills.policies.heuristic import _lever
     centres = {"piece_0": np.array([0.5, -0.15, 0.0]), "piece_1": np.array([0.5, 0.15, 0.0])}
     seen = {name: open_cup(c, seed=k) for k, (name, c) in enumerate(centres.items())}
@@ -236,11 +236,14 @@ def test_with_a_registered_part_the_grasps_with_the_shortest_lever_come_first():
     plan = HeuristicPolicy().plan(registered, ARMS, np.random.default_rng(0))
     blind = HeuristicPolicy().plan(Observation(parts=seen, scene=np.zeros((0, 3)), time=0.0), ARMS,
                                    np.random.default_rng(0))
+    facts = HeuristicPolicy._registered(registered, tuple(seen), plan.disassembly_dir, plan.alignment)
     for arm, name in zip(ARMS, seen):
         centre = seen[name].points.mean(axis=0)
-        levers = [_lever(g.X_WG, centre) for g in plan.candidates[arm]]
-        assert levers == sorted(levers)
-        assert levers[0] < np.median([_lever(g.X_WG, centre) for g in blind.candidates[arm]])
+        keys = [(not facts[name].clears(g.X_WG), not facts[name].own_side(g.X_WG), _lever(g.X_WG, centre))
+                for g in plan.candidates[arm]]
+        assert keys == sorted(keys)  # clearing the other piece first, the hand on its side of the seam, then by lever
+        levers = [k[2] for k in keys]
+        assert min(levers) < np.median([_lever(g.X_WG, centre) for g in blind.candidates[arm]])
 
 
 def test_the_turns_are_rodrigues_turns_of_the_x_axis_exactly():
