@@ -41,6 +41,10 @@ from skills.geometry import pose_error
 from skills.motion import move_until_blocked, solve_ik_within_limits
 from skills.task_state import Alignment
 
+# An alignment pose found: (M, roll in deg, the gripper targets, the joint goals), per arm where a dict.
+Found = tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]]
+
+
 class AlignParams(SkillParams):
     gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
     # Where something meets at every alignment pose `gap_m` apart (two hands holding near the seams), the
@@ -126,36 +130,35 @@ class AlignSkill(Skill):
         return goals_at(self.ctx, M, direction, self._gap + self.params.standoff_m, in_hand, goals)
 
     def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
-                             ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
+                             ) -> Found | None:
         """`_reachable_alignment` at `gap_m`; where something meets there at every pose, at the first of
         `wider_gaps_m` with a pose where nothing meets at that gap (`self._gap`: the gap chosen)."""
         self._gap = self.params.gap_m
-        found = self._reachable_alignment(planned, direction, in_hand)
-        if found is None or self._room:
+        found, room = self._reachable_alignment(planned, direction, in_hand, self._gap)
+        if found is None or room:
             return found
         held_back = self._held_back
         for gap in (g for g in self.params.wider_gaps_m if g > self.params.gap_m):
-            self._gap = gap
-            wider = self._reachable_alignment(planned, direction, in_hand, log=False)
-            if wider is not None and self._room:
+            wider, room = self._reachable_alignment(planned, direction, in_hand, gap, log=False)
+            if wider is not None and room:
                 self.ctx.log(f"align: nothing meets with the pieces {gap * 100:g} cm apart; aligning there", "WARN")
+                self._gap = gap
                 return wider
-        self._gap, self._held_back = self.params.gap_m, held_back
+        self._held_back = held_back
         return found
 
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
-                             log: bool = True
-                             ) -> tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]] | None:
-        """(M, roll, gripper targets, joint goals): the planned alignment pose, else the first turned /
+                             gap: float, log: bool = True) -> tuple[Found | None, bool]:
+        """((M, roll, gripper targets, joint goals) or None, whether nothing meets there at the pieces `gap`
+        apart), the pieces `gap` from assembled: the planned alignment pose, else the first turned /
         moved one both arms reach, there and at the assembled pose, without the arms, the hands (their
         fingers where they hold the pieces) or an arm and the other piece coming within `WIDE_M` of each
         other at either (skills/align/reach.py); failing that, the first with the best fit found (clear
         by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
         something meeting at the gap), then the first reached at the gap only with nothing meeting there (the
         arms, the hands, the pieces, the table), else the first reached at the gap only."""
-        ctx, gap = self.ctx, self._gap
+        ctx = self.ctx
         self._held_back = ""  # what met at every pose of the latest search, for `run`'s failure reason
-        self._room = False  # the pose found has nothing meeting at the gap
         best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
@@ -173,8 +176,7 @@ class AlignSkill(Skill):
                 continue
             fit, why = fit_at(ctx, M, direction, gap, goals, assembled, self.params.clearance_m, halves)
             if fit == CLEAR_WIDE:
-                self._room = True
-                return M, roll, targets, goals
+                return (M, roll, targets, goals), True
             best.setdefault(fit, (M, roll, targets, goals))
             if why is not None:
                 clashes[why] = clashes.get(why, 0) + 1
@@ -183,11 +185,12 @@ class AlignSkill(Skill):
                 ctx.log("align: at every alignment pose both arms reach, something meets (" +
                         ", ".join(f"{why}: {n}" for why, n in clashes.items()) + ")", "WARN")
             self._held_back = f"; at every alignment pose something meets ({max(clashes, key=clashes.get)})"
-        self._room = max(best, default=UNREACHABLE) >= CLEAR_AT_GAP or (not best and clear_at_gap is not None)
         if not best and reachable is not None and log:
             ctx.log("align: no alignment pose lets both arms reach the assembled pose; taking one reached at the gap"
                     + (" with nothing meeting there" if clear_at_gap else ", where something meets"), "WARN")
-        return best[max(best)] if best else (clear_at_gap or reachable)
+        if best:
+            return best[max(best)], max(best) >= CLEAR_AT_GAP
+        return clear_at_gap or reachable, clear_at_gap is not None
 
     def _correct(self, parts: dict[str, str], planned: np.ndarray, direction: np.ndarray, M: np.ndarray,
                  roll: float, in_hand: dict[str, np.ndarray]) -> Generator[None, None, tuple]:
@@ -214,7 +217,7 @@ class AlignSkill(Skill):
                 break
             goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
             if any(q is None for q in goals.values()) or goals_at(ctx, M, direction, 0.0, again, goals) is None:
-                found = self._reachable_alignment(planned, direction, again)
+                found, _ = self._reachable_alignment(planned, direction, again, self._gap)
                 if found is None:
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
                     break

@@ -447,11 +447,13 @@ class HeuristicPolicy(Policy):
             side = 1.0 if along[part].mean() >= along[other].mean() else -1.0
             seam = (np.percentile(side * along[part], 5) + np.percentile(side * along[other], 95)) / 2
 
-            def clears(X_WG: np.ndarray, X=X, other_shape=other_shape, sweep=sweep) -> bool:
-                return clear_once_assembled(np.linalg.inv(X) @ X_WG, [other_shape], [], sweep, HAND_CLEARANCE_M)
+            X_inv = np.linalg.inv(X)  # world -> the imaginary frame, where the hand ends once assembled
 
-            def own_side(X_WG: np.ndarray, X=X, normal=side * unit(d), seam=seam) -> bool:
-                return on_own_side(np.linalg.inv(X) @ X_WG, normal, seam, HAND_CLEARANCE_M / 2)
+            def clears(X_WG: np.ndarray, X_inv=X_inv, other_shape=other_shape, sweep=sweep) -> bool:
+                return clear_once_assembled(X_inv @ X_WG, [other_shape], [], sweep, HAND_CLEARANCE_M)
+
+            def own_side(X_WG: np.ndarray, X_inv=X_inv, normal=side * unit(d), seam=seam) -> bool:
+                return on_own_side(X_inv @ X_WG, normal, seam, HAND_CLEARANCE_M / 2)
             out[part] = Registered(points=points, centre=points.mean(axis=0), clears=clears, own_side=own_side)
         return out
 
