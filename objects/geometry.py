@@ -6,6 +6,7 @@ import manifold3d as mf
 import numpy as np
 import trimesh
 from scipy.interpolate import PchipInterpolator
+from scipy.spatial import cKDTree
 
 CIRCULAR_SEGMENTS = 36
 PROFILE_SAMPLES = 24
@@ -67,7 +68,16 @@ def to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
 
 
 def from_trimesh(mesh: trimesh.Trimesh) -> mf.Manifold:
-    solid = mf.Manifold(mf.Mesh64(np.ascontiguousarray(mesh.vertices, dtype=np.float64), np.ascontiguousarray(mesh.faces, dtype=np.uint64)))
+    # copies: manifold3d takes only writable arrays, and a mesh made by `to_trimesh` holds read-only views
+    vertices = np.array(mesh.vertices, dtype=np.float64, order="C")
+    solid = mf.Manifold(mf.Mesh64(vertices, np.array(mesh.faces, dtype=np.uint64, order="C")))
     if solid.status() != mf.Error.NoError:
         raise ValueError(f"mesh is not a valid manifold: {solid.status()}")
     return solid
+
+
+def vertex_distance(a: mf.Manifold, b: mf.Manifold) -> float:
+    """The distance between the closest vertices of two solids: for saying how far apart they are (manifold3d's
+    `min_gap` is exact but slow over long distances: seconds for two 4k-triangle capsules 14 cm apart)."""
+    points = [np.asarray(s.to_mesh64().vert_properties)[:, :3] for s in (a, b)]
+    return float(cKDTree(points[1]).query(points[0])[0].min())

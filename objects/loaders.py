@@ -1,17 +1,17 @@
-"""Real meshes in: any file trimesh reads (OBJ, STL, PLY, GLB, OFF), whole (we fracture it) or
-already broken into piece files, and the Breaking Bad layout
+"""Real meshes in: any file trimesh reads (OBJ, STL, PLY, GLB, OFF; OBJ read by us, `objects.obj_text`),
+whole (we fracture it) or already broken into piece files, and the Breaking Bad layout
 `<root>/<category>/<shape>/fractured_<k>/piece_<i>.obj`.
 
-Repair is limited to what is safe: merging duplicate vertices, dropping degenerate and duplicate
-faces, making the winding consistent and outward, and closing small holes. A mesh that is still not
-watertight, has no volume, or falls apart into several solids is rejected with an error naming the
-file and the reason.
+A file is checked as read (`objects.mesh_read`), then repaired into one watertight solid (`objects.repair`:
+holes closed, touching or overlapping solids merged, parts rebuilt), and each load says what that took in
+a `RepairReport`. Piece files must also fit together (`objects.piece_contact`). Sizes are checked after
+`scale` (or the scale that makes the object `size_m` across).
 """
 from __future__ import annotations
 
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import manifold3d as mf
@@ -21,82 +21,51 @@ import trimesh
 from objects.errors import ObjectError
 from objects.fracture import Fragment
 from objects.geometry import from_trimesh
+from objects.mesh_read import MESH_SUFFIXES, existing_file, read_mesh
+from objects.piece_contact import SEAM_TOLERANCE, check_fit
+from objects.repair import RepairReport, repair
 from objects.shapes import centred
+from objects.spec import MAX_EXTENT_M, MIN_EXTENT_M
 
-LOADER_VERSION = 1
-# A graspable household object, after `scale`: anything outside is almost surely in other units.
-MIN_EXTENT_M, MAX_EXTENT_M = 0.02, 1.0
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+LOADER_VERSION = 2
 
 
-def existing_file(path: Path, what: str) -> Path:
-    path = Path(path).expanduser()
-    if not path.exists():
-        raise ObjectError(f"{what} {path} does not exist")
-    if not path.is_file():
-        raise ObjectError(f"{what} {path} is not a file")
-    if path.stat().st_size == 0:
-        raise ObjectError(f"{what} {path} is empty (0 bytes)")
-    if path.suffix.lower() not in MESH_SUFFIXES:
-        raise ObjectError(f"{what} {path}: unsupported mesh format {path.suffix!r}; expected one of {', '.join(MESH_SUFFIXES)}")
-    return path.resolve()
-
-
-def load_mesh(path: Path) -> trimesh.Trimesh:
-    """Read one mesh file (scenes are flattened into one mesh) and repair it, or raise ObjectError."""
-    path = existing_file(path, "mesh file")
-    try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-    except Exception as error:  # trimesh raises many types for malformed files
-        raise ObjectError(f"mesh file {path} could not be read: {error}") from error
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) < 4:
-        raise ObjectError(f"mesh file {path} contains no triangles")
-    return repair(mesh, path)
-
-
-def repair(mesh: trimesh.Trimesh, path: Path) -> trimesh.Trimesh:
-    mesh = trimesh.Trimesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces), process=True, validate=True)
-    mesh.remove_unreferenced_vertices()
-    if len(mesh.faces) == 0:
-        raise ObjectError(f"mesh file {path}: all faces are degenerate")
-    if not mesh.is_watertight:
-        trimesh.repair.fill_holes(mesh)
-    if not mesh.is_watertight:
-        open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
-        raise ObjectError(f"mesh file {path} is not watertight and could not be repaired ({open_edges} open edges)")
-    trimesh.repair.fix_normals(mesh)
-    if mesh.volume <= 0 or not np.isfinite(mesh.volume):
-        raise ObjectError(f"mesh file {path} encloses no volume (volume {mesh.volume:.3g})")
-    return mesh
+def load_mesh(path: Path, what: str = "mesh file") -> tuple[trimesh.Trimesh, RepairReport]:
+    """Read one mesh file (scenes are flattened into one mesh) and repair it into one solid, or raise ObjectError."""
+    path = existing_file(path, what)
+    vertices, faces = read_mesh(path, what)
+    mesh, report = repair(vertices, faces, f"{what} {path}")
+    return mesh, replace(report, file=str(path))
 
 
 def to_solid(mesh: trimesh.Trimesh, path: Path) -> mf.Manifold:
     try:
-        solid = from_trimesh(mesh)
+        return from_trimesh(mesh)
     except ValueError as error:
         raise ObjectError(f"mesh file {path}: {error}") from error
-    parts = solid.decompose()
-    if len(parts) != 1:
-        raise ObjectError(f"mesh file {path} consists of {len(parts)} separate solids; expected one object")
-    return solid
 
 
-def check_size(extent: float, scale: float, where: str) -> None:
-    if not MIN_EXTENT_M <= extent <= MAX_EXTENT_M:
+def sized(extent: float, scale: float, size_m: float | None, where: str) -> float:
+    """The scale to apply: `scale`, or the one that makes the longest side `size_m`; the size checked."""
+    if size_m is not None:
+        scale = size_m / extent
+    if not MIN_EXTENT_M <= extent * scale <= MAX_EXTENT_M:
         raise ObjectError(
-            f"{where}: the object is {extent:.4g} m across after scale {scale:g}; expected {MIN_EXTENT_M}-{MAX_EXTENT_M} m "
-            f"(meshes are read as metres: set `scale`, e.g. 0.001 for millimetres)"
+            f"{where}: the object is {extent * scale:.4g} m across after scale {scale:g}; expected "
+            f"{MIN_EXTENT_M}-{MAX_EXTENT_M} m (meshes are read as metres: set `scale`, e.g. 0.001 for millimetres, "
+            "or `size_m`)"
         )
+    return scale
 
 
-def load_whole_solid(path: Path, scale: float = 1.0) -> mf.Manifold:
-    """A whole object from a mesh file, scaled, in its object frame (centroid at the origin, axes as
-    in the file)."""
+def load_whole_solid(path: Path, scale: float = 1.0, size_m: float | None = None) -> tuple[mf.Manifold, RepairReport]:
+    """A whole object from a mesh file, repaired and scaled, in its object frame (centroid at the origin, axes
+    as in the file), and what the repair took."""
     path = existing_file(path, "object file")
-    mesh = load_mesh(path)
+    mesh, report = load_mesh(path, "object file")
+    scale = sized(float(mesh.extents.max()), scale, size_m, f"object file {path}")
     mesh.apply_scale(scale)
-    check_size(float(mesh.extents.max()), scale, f"object file {path}")
-    return centred(to_solid(mesh, path)).as_original()
+    return centred(to_solid(mesh, path)).as_original(), replace(report, scale=scale)
 
 
 def mark_seams(meshes: list[trimesh.Trimesh], tolerance: float) -> list[np.ndarray]:
@@ -117,30 +86,45 @@ def mark_seams(meshes: list[trimesh.Trimesh], tolerance: float) -> list[np.ndarr
     return masks
 
 
-def load_piece_fragments(paths: list[Path], poses: list[np.ndarray] | None, scale: float = 1.0) -> list[Fragment]:
-    """Already-broken pieces, moved into their assembled frame by `poses` (or taken as assembled),
-    scaled, and re-centred on the whole object's centroid; seams found by proximity."""
-    meshes = []
+def load_pieces(paths: list[Path], poses: list[np.ndarray] | None, scale: float = 1.0,
+                size_m: float | None = None) -> tuple[list[trimesh.Trimesh], list[RepairReport]]:
+    """Already-broken pieces, each repaired, moved into their assembled frame by `poses` (or taken as
+    assembled) and scaled; checked to fit together (`objects.piece_contact`)."""
+    meshes, reports = [], []
     for index, path in enumerate(paths):
-        mesh = load_mesh(path)
+        mesh, report = load_mesh(path, "piece file")
         if poses is not None:
             pose = np.asarray(poses[index], dtype=float)
             if pose.shape != (4, 4) or not np.allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-6):
                 raise ObjectError(f"piece_poses[{index}] (for {path}) is not a rigid 4x4 transform")
             mesh.apply_transform(pose)
-        to_solid(mesh, path)  # rejects pieces that are not one valid solid
         meshes.append(mesh)
+        reports.append(report)
+    extent = float(np.ptp(np.vstack([m.vertices for m in meshes]), axis=0).max())
+    scale = sized(extent, scale, size_m, f"piece files {paths[0]}, ...")
     for mesh in meshes:
         mesh.apply_scale(scale)
-    check_size(float(np.ptp(np.vstack([m.vertices for m in meshes]), axis=0).max()), scale, f"piece files {paths[0]}, ...")
+    check_fit([to_solid(m, p) for m, p in zip(meshes, paths)], [str(Path(p).resolve()) for p in paths],
+              _diagonal(meshes))
+    return meshes, [replace(r, scale=scale) for r in reports]
+
+
+def load_piece_fragments(paths: list[Path], poses: list[np.ndarray] | None, scale: float = 1.0,
+                         size_m: float | None = None) -> tuple[list[Fragment], list[RepairReport]]:
+    """`load_pieces`, re-centred on the whole object's centroid, with seams found by proximity."""
+    meshes, reports = load_pieces(paths, poses, scale, size_m)
     volumes = np.array([m.volume for m in meshes])
     centroid = (volumes[:, None] * np.array([m.center_mass for m in meshes])).sum(0) / volumes.sum()
     for mesh in meshes:
         mesh.apply_translation(-centroid)
-    diagonal = float(np.linalg.norm(np.ptp(np.vstack([m.vertices for m in meshes]), axis=0)))
-    seams = mark_seams(meshes, tolerance=2e-3 * diagonal)
-    return [Fragment(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64), s, float(m.volume))
-            for m, s in zip(meshes, seams)]
+    seams = mark_seams(meshes, tolerance=SEAM_TOLERANCE * _diagonal(meshes))
+    fragments = [Fragment(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64), s, float(m.volume))
+                 for m, s in zip(meshes, seams)]
+    return fragments, reports
+
+
+def _diagonal(meshes: list[trimesh.Trimesh]) -> float:
+    return float(np.linalg.norm(np.ptp(np.vstack([m.vertices for m in meshes]), axis=0)))
 
 
 @dataclass(frozen=True)
@@ -183,3 +167,14 @@ def breaking_bad_fractures(root: Path, categories: tuple[str, ...] | None = None
                     category_dir.name, shape_dir.name, int(_FRACTURE_DIR.match(fracture_dir.name).group(1)),
                     tuple(p for _, p in pieces),
                 )
+
+
+def piece_files_in(folder: Path) -> list[Path]:
+    """A folder's piece files: Breaking Bad's `piece_<i>.obj` in index order, else its mesh files by name."""
+    folder = Path(folder).expanduser().resolve()
+    numbered = sorted((int(m.group(1)), p) for p in folder.iterdir() if (m := _PIECE_FILE.match(p.name)))
+    files = [p for _, p in numbered] or sorted(
+        p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
+    if len(files) < 2:
+        raise ObjectError(f"folder {folder} has {len(files)} mesh files; piece files need at least 2")
+    return files

@@ -8,6 +8,15 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from objects.categories import BOTTLE_CATEGORIES, CATEGORIES
 
+# A graspable household object's longest side: outside this a mesh is almost surely in other units.
+MIN_EXTENT_M, MAX_EXTENT_M = 0.02, 1.0
+# The object's sources, each with the fields that mean something only with it: setting one source by --set
+# drops the others' fields that came from the file (runtime.config.loader).
+SOURCES: dict[str, tuple[str, ...]] = {
+    "category": ("category", "instance", "variant"), "file": ("file",), "piece_files": ("piece_files", "piece_poses"),
+}
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,39}$"
+
 # Default density: real glass/ceramic is ~2400-2500 kg/m^3, but our vessel walls are 3-6 mm (thicker
 # than real ware, for sturdy fragments) and the figures are solid rather than hollow; 600 kg/m^3
 # gives whole objects of 0.02-0.2 kg and pieces of 0.01-0.15 kg, which a Panda hand (70 N grip,
@@ -17,7 +26,8 @@ DEFAULT_DENSITY = 600.0
 
 class ObjectSpec(BaseModel):
     """Exactly one of `category` (procedural), `file` (a whole mesh, fractured by us) or
-    `piece_files` (already broken). Units: metres, kg/m^3."""
+    `piece_files` (already broken). Units: metres, kg/m^3. A mesh's own object may be named (`name`) and
+    sized by `scale` (file units to metres) or `size_m` (its longest bounding-box side after scaling)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -28,6 +38,8 @@ class ObjectSpec(BaseModel):
     file: Path | None = None
     piece_files: list[Path] | None = None
     scale: float = Field(1.0, gt=0.0)
+    size_m: float | None = Field(None, ge=MIN_EXTENT_M, le=MAX_EXTENT_M)
+    name: str | None = Field(None, pattern=NAME_PATTERN)
     density: float = Field(DEFAULT_DENSITY, gt=0.0)
     # "bottle_cap": a bottle with a neck and a cap that fits over it (the cap-close task); bottle categories only.
     variant: Literal["fractured", "bottle_cap"] = "fractured"
@@ -42,6 +54,15 @@ class ObjectSpec(BaseModel):
             raise ValueError(
                 f"exactly one of category, file, piece_files must be given (got {', '.join(given) or 'none'})"
             )
+        if self.size_m is not None and "scale" in self.model_fields_set:
+            raise ValueError("give scale or size_m, not both")
+        own = [name for name in ("name", "size_m") if getattr(self, name) is not None]
+        if self.category is not None and own:
+            raise ValueError(f"{' and '.join(own)} {'is' if len(own) == 1 else 'are'} for a mesh's object "
+                             "(file or piece_files), not a category")
+        if self.piece_files is not None and "pieces" in self.model_fields_set and self.pieces != len(self.piece_files):
+            raise ValueError(f"pieces is {self.pieces} but there are {len(self.piece_files)} piece_files (piece files "
+                             "come broken; pieces says how many to break a category or a file into)")
         if self.category is not None and self.category not in CATEGORIES:
             raise ValueError(f"unknown category {self.category!r}; known categories: {', '.join(CATEGORIES)}")
         if not 2 <= self.pieces <= 8:

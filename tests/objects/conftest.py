@@ -1,6 +1,7 @@
 """Shared, built-once assets for the objects tests (a build runs coacd: seconds, so share it)."""
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import manifold3d as mf
@@ -37,3 +38,9 @@ def cut_cylinder_files(tmp_path_factory) -> tuple[Path, Path]:
 def cut_cylinder_asset(cut_cylinder_files, objects_cache):
     return load_asset(ObjectSpec(piece_files=list(cut_cylinder_files)), objects_cache)
 
+
+
+@pytest.fixture(scope="session")
+def pybullet_data() -> Path:
+    """Meshes the project did not make: the pybullet wheel's data folder (a scan-like open mug, V-HACD parts)."""
+    return Path(importlib.util.find_spec("pybullet_data").origin).parent

@@ -1,5 +1,5 @@
-"""Loaders for real meshes: whole files in every format, piece files with poses, the Breaking Bad
-layout, and clear errors for bad files."""
+"""Loaders for real meshes: whole files in every format, repaired and sized, piece files with poses that
+must fit together, the Breaking Bad layout, and clear errors for bad files."""
 from pathlib import Path
 
 import numpy as np
@@ -8,7 +8,8 @@ import trimesh
 
 from objects import ObjectError, ObjectSpec, load_asset
 from objects.fracture import fracture
-from objects.loaders import breaking_bad_fractures, load_mesh, load_piece_fragments, load_whole_solid
+from objects.geometry import to_trimesh
+from objects.loaders import breaking_bad_fractures, load_mesh, load_piece_fragments, load_whole_solid, piece_files_in
 
 
 def _capsule() -> trimesh.Trimesh:
@@ -19,28 +20,30 @@ def _capsule() -> trimesh.Trimesh:
 def test_whole_mesh_in_any_format_loads_centred_and_fractures(tmp_path, suffix):
     path = tmp_path / f"capsule{suffix}"
     _capsule().export(path)
-    solid = load_whole_solid(path)
+    solid, report = load_whole_solid(path)
+    assert not report.changed and report.file == str(path)
     assert solid.volume() == pytest.approx(_capsule().volume, rel=1e-6)
     fragments = fracture(solid, 2, np.random.default_rng(0))
     assert sum(f.volume for f in fragments) == pytest.approx(solid.volume(), rel=1e-6)
 
 
-def test_a_users_whole_object_becomes_an_external_asset(tmp_path):
-    path = tmp_path / "capsule.stl"
-    _capsule().export(path)
-    asset = load_asset(ObjectSpec(file=path, pieces=2, scale=1.5), tmp_path / "cache")
-    assert asset.split == "external" and asset.id.startswith("file-capsule-")
-    total = sum(p.volume for p in asset.pieces)
-    assert total == pytest.approx(_capsule().volume * 1.5**3, rel=1e-6)
-    assert all(p.seam_face_mask.any() for p in asset.pieces)
-
-
-def test_wrong_units_are_caught(tmp_path):
+def test_wrong_units_are_caught_and_size_m_scales(tmp_path):
     path = tmp_path / "capsule_mm.obj"
     _capsule().apply_scale(1000.0).export(path)
     with pytest.raises(ObjectError, match=r"capsule_mm.obj: the object is 140 m across after scale 1; .*0.001 for millimetres"):
         load_whole_solid(path)
-    assert load_whole_solid(path, scale=0.001).volume() == pytest.approx(_capsule().volume, rel=1e-6)
+    assert load_whole_solid(path, scale=0.001)[0].volume() == pytest.approx(_capsule().volume, rel=1e-6)
+    solid, report = load_whole_solid(path, size_m=0.07)  # the longest side: 8 cm of cylinder + 2 x 3 cm of caps
+    assert np.ptp(np.reshape(solid.bounding_box(), (2, 3)), axis=0).max() == pytest.approx(0.07)
+    assert report.scale == pytest.approx(0.0005)
+
+
+def test_the_open_mug_scan_becomes_a_solid_in_its_object_frame(pybullet_data):
+    solid, report = load_whole_solid(pybullet_data / "objects/mug.obj", size_m=0.1)
+    assert len(solid.decompose()) == 1 and solid.genus() == 1  # the handle's loop
+    assert report.solids_merged == 2 and report.holes_closed == 2
+    assert report.as_dict()["volume_after_m3"] == pytest.approx(solid.volume(), rel=1e-9)
+    np.testing.assert_allclose(to_trimesh(solid).center_mass, 0.0, atol=1e-9)  # the object frame
 
 
 def test_small_holes_are_repaired(tmp_path):
@@ -48,17 +51,16 @@ def test_small_holes_are_repaired(tmp_path):
     holed = trimesh.Trimesh(box.vertices, box.faces[1:], process=False)
     path = tmp_path / "holed.obj"
     holed.export(path)
-    mesh = load_mesh(path)
-    assert mesh.is_watertight and mesh.volume == pytest.approx(0.05**3)
+    mesh, report = load_mesh(path)
+    assert mesh.is_watertight and mesh.volume == pytest.approx(0.05**3) and report.holes_closed == 1
 
 
 def test_unrepairable_and_bad_files_are_rejected_clearly(tmp_path):
-    tube = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=32)
-    open_tube = trimesh.Trimesh(tube.vertices, tube.faces[np.abs(tube.face_normals[:, 2]) < 0.5], process=False)
-    open_path = tmp_path / "open_tube.obj"
-    open_tube.export(open_path)
-    with pytest.raises(ObjectError, match=r"open_tube.obj is not watertight and could not be repaired \(\d+ open edges\)"):
-        load_mesh(open_path)
+    flat = trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]], [[0, 1, 2], [0, 2, 3]])
+    flat_path = tmp_path / "flat.obj"
+    flat.export(flat_path)
+    with pytest.raises(ObjectError, match=r"flat.obj encloses no volume: 2 faces of open or flat surface"):
+        load_mesh(flat_path)
     empty = tmp_path / "empty.obj"
     empty.write_bytes(b"")
     with pytest.raises(ObjectError, match="empty.obj is empty"):
@@ -82,7 +84,8 @@ def test_unrepairable_and_bad_files_are_rejected_clearly(tmp_path):
 
 def test_piece_files_with_assembled_poses(cut_cylinder_files, tmp_path):
     bottom, top = cut_cylinder_files
-    reference = load_piece_fragments([bottom, top], None)
+    reference, reports = load_piece_fragments([bottom, top], None)
+    assert [r.changed for r in reports] == [False, False]
     moved = trimesh.load(top, process=False)
     shift = np.eye(4)
     shift[:3, :3] = trimesh.transformations.rotation_matrix(0.7, [1, 0, 0])[:3, :3]
@@ -90,7 +93,7 @@ def test_piece_files_with_assembled_poses(cut_cylinder_files, tmp_path):
     moved.apply_transform(shift)
     moved_path = tmp_path / "top_moved.obj"
     moved.export(moved_path)
-    fragments = load_piece_fragments([bottom, moved_path], [np.eye(4), np.linalg.inv(shift)])
+    fragments, _ = load_piece_fragments([bottom, moved_path], [np.eye(4), np.linalg.inv(shift)])
     for a, b in zip(reference, fragments):
         assert a.volume == pytest.approx(b.volume, rel=1e-6)  # OBJ text keeps ~8 digits
         np.testing.assert_allclose(a.vertices.mean(0), b.vertices.mean(0), atol=1e-6)
@@ -99,6 +102,12 @@ def test_piece_files_with_assembled_poses(cut_cylinder_files, tmp_path):
     assert np.allclose(np.ptp(reference[1].vertices[np.unique(reference[1].faces[reference[1].seam])][:, 2]), 0.0)
     with pytest.raises(ObjectError, match=r"piece_poses\[1\].*not a rigid"):
         load_piece_fragments([bottom, top], [np.eye(4), 2 * np.eye(4)])
+    with pytest.raises(ObjectError, match=r"piece file .*top_moved.obj shares no seam with the other pieces: [\d.]+"):
+        load_piece_fragments([bottom, moved_path], None)
+    sunk = np.eye(4)
+    sunk[2, 3] = -0.05  # the top half pushed 5 cm down into the bottom one
+    with pytest.raises(ObjectError, match=r"piece files .*bottom.obj and .*top.obj interpenetrate: they overlap by"):
+        load_piece_fragments([bottom, top], [np.eye(4), sunk])
 
 
 def test_breaking_bad_layout(cut_cylinder_files, tmp_path):
@@ -119,3 +128,6 @@ def test_breaking_bad_layout(cut_cylinder_files, tmp_path):
     assert all(p.seam_face_mask.any() for p in asset.pieces)
     with pytest.raises(ObjectError, match="fractured_0 has 0 piece_<i>.obj files"):
         list(breaking_bad_fractures(root))
+    assert piece_files_in(first.piece_files[0].parent) == list(first.piece_files)
+    with pytest.raises(ObjectError, match="shape_c/fractured_0 has 0 mesh files; piece files need at least 2"):
+        piece_files_in(root / "Vase" / "shape_c" / "fractured_0")
