@@ -1,5 +1,5 @@
-"""`runtime objects build|list|show|sheet`: build the benchmark, list what is built, picture one asset
-or one instance of every category.
+"""`runtime objects build|add|list|show|sheet`: build the benchmark, add your own mesh, list what is built,
+picture one asset or one instance of every category.
 
 Run standalone as `python -m objects.cli ...`; the runtime CLI calls `add_subcommands`."""
 from __future__ import annotations
@@ -12,12 +12,15 @@ import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from pydantic import ValidationError
 from tqdm import tqdm
 
 from objects.build import DEFAULT_CACHE_DIR, load_asset
 from objects.cache import read_record
 from objects.categories import CATEGORIES
+from objects.check import check_object
 from objects.errors import ObjectError
+from objects.loaders import piece_files_in
 from objects.spec import ObjectSpec
 from objects.split import SPLITS
 
@@ -36,6 +39,19 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel worker processes")
     build.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
     build.set_defaults(objects_func=_build)
+
+    add = sub.add_parser("add", help="your own mesh (or a folder of piece files) as an asset: checked, repaired, "
+                         "fractured, decomposed, cached")
+    add.add_argument("file", type=Path, help="OBJ, STL, PLY, GLB, OFF; or a folder of piece files (Breaking Bad's "
+                     "fractured_<k>/piece_<i>.obj, or any mesh files), already broken")
+    add.add_argument("--name", help="the asset's name (default: the file's stem)")
+    size = add.add_mutually_exclusive_group()
+    size.add_argument("--scale", type=float, help="file units to metres, e.g. 0.001 for millimetres (default 1)")
+    size.add_argument("--size-m", type=float, help="scale it so its longest bounding-box side is this many metres")
+    add.add_argument("--pieces", type=int, help="how many pieces to break a whole mesh into (default 2)")
+    add.add_argument("--seed", type=int, default=0, help="the fracture's seed")
+    add.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    add.set_defaults(objects_func=_add)
 
     listing = sub.add_parser("list", help="list the built assets by split")
     listing.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
@@ -99,6 +115,31 @@ def _build(args: argparse.Namespace) -> int:
     return 1 if failures else 0
 
 
+def _add(args: argparse.Namespace) -> int:
+    fields = {k: v for k, v in (("name", args.name), ("scale", args.scale), ("size_m", args.size_m),
+                                ("pieces", args.pieces)) if v is not None}
+    if args.file.is_dir():
+        source = {"piece_files": piece_files_in(args.file)}
+    else:
+        source = {"file": args.file.expanduser().resolve()}
+    try:
+        spec = ObjectSpec(**source, **fields, seed=args.seed)
+    except ValidationError as error:
+        problems = [f"{'.'.join(map(str, e['loc'])) or args.file}: {e['msg'].removeprefix('Value error, ')}"
+                    for e in error.errors()]
+        raise ObjectError("; ".join(problems)) from None
+    check_object(spec, args.cache_dir)  # a bad file's error as `runtime check` words it, before any build
+    asset = load_asset(spec, args.cache_dir)
+    for report in read_record(asset.directory)["repair"]:
+        print(f"{report['file']}: {report['summary']}")
+    masses = ", ".join(f"{p.mass * 1000:.0f} g" for p in asset.pieces)
+    print(f"added {asset.id} ({len(asset.pieces)} pieces: {masses}) to {args.cache_dir}")
+    config = {k: (str(v) if isinstance(v, Path) else [str(p) for p in v] if isinstance(v, list) else v)
+              for k, v in {**source, **fields, "seed": args.seed}.items()}
+    print(f"use it: --set 'scene.object={json.dumps(config)}' (or that mapping as scene.object in robot.yaml)")
+    return 0
+
+
 def built_records(cache_dir: Path) -> list[tuple[Path, dict]]:
     return sorted(((p.parent, read_record(p.parent)) for p in Path(cache_dir).glob("*/*/record.json")),
                   key=lambda item: item[1]["id"])
@@ -115,7 +156,8 @@ def _list(args: argparse.Namespace) -> int:
         print(f"{split}: {len(records)}")
         for r in records:
             masses = ", ".join(f"{p['mass'] * 1000:.0f} g" for p in r["pieces"])
-            print(f"  {r['id']:28s} {len(r['pieces'])} pieces ({masses})")
+            own = f"  {r['category']} from {r['source']}" if r["split"] == "external" else ""
+            print(f"  {r['id']:28s} {len(r['pieces'])} pieces ({masses}){own}")
     return 0
 
 

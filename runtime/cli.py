@@ -5,7 +5,7 @@
   runtime serve perception|affordance robot.yaml            run a service (see runtime/services)
   runtime serve robot robot.yaml [--arm NAME]               an arm's robot bridge, or (no --arm) the sim twin
   runtime robot recover robot.yaml --arm NAME               clear an arm's faults (hw/franka)
-  runtime objects build|list|show ...                       the fractured-object benchmark
+  runtime objects build|add|list|show ...                   the fractured-object benchmark; add: your own mesh
   runtime train disassembly|affordance --data DIR           train the networks
   runtime eval robot.yaml --episodes N --split SPLIT        seeded episodes over a split, success table
   runtime collect robot.yaml --episodes N --out DIR         seeded episodes over the training split -> records

@@ -9,6 +9,7 @@ from typing import Any, Iterable
 
 from pydantic import ValidationError
 
+from objects.spec import SOURCES as OBJECT_SOURCES
 from runtime.config.errors import ConfigError, ConfigIssue, Loc, describe
 from runtime.config.schema import RobotConfig
 from runtime.config.sections import validate_sections
@@ -32,6 +33,7 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> RobotConfig:
     _resolve_paths(data, path.parent)
     anchor_modules(data, path.parent)
     overridden = _apply_overrides(data, overrides, file)
+    _replace_object_source(data, overridden)
     return validate_config(data, file, lines, overridden)
 
 
@@ -122,6 +124,22 @@ def _apply_overrides(data: dict[str, Any], overrides: Iterable[str], file: str) 
             raise ConfigError([ConfigIssue(file, None, key, f"{_dotted(loc[:-1])} is not a section")])
         touched.add(loc)
     return touched
+
+
+def _replace_object_source(data: dict[str, Any], overridden: set[Loc]) -> None:
+    """`--set scene.object.file=X` (or piece_files, category) replaces the object's source: the fields of the
+    other sources that came from the file (`category` and its `instance`, ...) are dropped, since exactly one
+    source may be given. Fields also set by --set stay, so two sources set together are still an error."""
+    scene = data.get("scene")
+    spec = scene.get("object") if isinstance(scene, dict) else None
+    given = {loc[2] for loc in overridden if len(loc) == 3 and loc[:2] == ("scene", "object")}
+    chosen = given & set(OBJECT_SOURCES)
+    if not isinstance(spec, dict) or not chosen:
+        return
+    for source, fields in OBJECT_SOURCES.items():
+        if source not in chosen:
+            for name in set(fields) - given:
+                spec.pop(name, None)
 
 
 def _dotted(loc: Loc) -> str:

@@ -13,7 +13,7 @@ from skills.base import GripperForceLimit
 
 
 def validate_sections(cfg: RobotConfig) -> tuple[RobotConfig, list[tuple[Loc, str]]]:
-    problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg) + _success(cfg)
+    problems = _task_graph(cfg) + _timing(cfg) + _clock(cfg) + _success(cfg) + _object_files(cfg)
     states = {}
     for name, st in cfg.task.states.items():
         loc: Loc = ("task", "states", name)
@@ -94,6 +94,22 @@ def _success(cfg: RobotConfig) -> list[tuple[Loc, str]]:
     if cfg.scene.object is None:
         return [(("task", "success"), f"'{cfg.task.success}' judges an assembled object, but the scene has none "
                  "(scene.object): use done")]
+    return []
+
+
+def _object_files(cfg: RobotConfig) -> list[tuple[Loc, str]]:
+    """A user's mesh is read, checked and repaired now (not fractured: `objects.check`, cached by digest), so
+    a missing, broken or unusable file stops the run before anything starts."""
+    spec = cfg.scene.object
+    if spec is None or spec.category is not None:
+        return []
+    from objects.check import check_object
+    from objects.errors import ObjectError
+
+    try:
+        check_object(spec)
+    except ObjectError as exc:
+        return [(("scene", "object", "file" if spec.file is not None else "piece_files"), str(exc))]
     return []
 
 

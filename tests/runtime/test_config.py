@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import trimesh
 
 from runtime.config import ConfigError, load_config
 
@@ -135,16 +136,77 @@ def test_controller_period_must_be_whole_plant_steps(robot_yaml):
     load_config(robot_yaml, ["controller.rate_hz=250"])
 
 
-def test_mesh_paths_are_relative_to_the_config_file(robot_yaml, tmp_path):
-    (tmp_path / "meshes").mkdir()
+def _box_halves(folder: Path) -> list[Path]:
+    """Two halves of a 5 x 7 x 5 cm box, meeting at y = 0."""
+    folder.mkdir(exist_ok=True)
+    paths = [folder / "a.obj", folder / "b.obj"]
+    for path, y in zip(paths, (-0.0175, 0.0175)):
+        trimesh.creation.box((0.05, 0.035, 0.05)).apply_translation((0, y, 0)).export(path)
+    return paths
+
+
+def with_object(robot_yaml: Path, tmp_path: Path, flow: str) -> Path:
     text = robot_yaml.read_text()
     start = text.index("  object:")
     end = text.index("\n", start)
-    p = write(tmp_path, text[:start] + "  object: {piece_files: [meshes/a.obj, meshes/b.obj]}" + text[end:])
+    return write(tmp_path, text[:start] + f"  object: {flow}" + text[end:])
+
+
+def test_mesh_paths_are_relative_to_the_config_file(robot_yaml, tmp_path, monkeypatch):
+    a, b = _box_halves(tmp_path / "meshes")
+    p = with_object(robot_yaml, tmp_path, "{piece_files: [meshes/a.obj, meshes/b.obj]}")
+    monkeypatch.chdir(tmp_path / "meshes")  # --set paths are relative to the working folder
     cfg = load_config(p)
-    assert [Path(f) for f in cfg.scene.object.piece_files] == [tmp_path / "meshes/a.obj", tmp_path / "meshes/b.obj"]
-    cfg = load_config(p, ["scene.object={file: whole.obj}"])
-    assert Path(cfg.scene.object.file) == Path("whole.obj")
+    assert [Path(f) for f in cfg.scene.object.piece_files] == [a, b]
+    cfg = load_config(p, ["scene.object={file: a.obj}"])
+    assert Path(cfg.scene.object.file) == Path("a.obj")
+
+
+def test_setting_an_objects_source_replaces_the_files_source(robot_yaml, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the object check keeps its answers under .cache/ here
+    a, b = _box_halves(tmp_path / "meshes")
+    assert load_config(robot_yaml).scene.object.category == "Mug"  # robot.yaml: {category: Mug, instance: 1}
+    obj = load_config(robot_yaml, [f"scene.object.file={a}", "scene.object.name=half"]).scene.object
+    assert (obj.file, obj.category, obj.instance, obj.name) == (a, None, 0, "half")
+    obj = load_config(robot_yaml, [f"scene.object.piece_files=[{a}, {b}]"]).scene.object
+    assert obj.piece_files == [a, b] and obj.category is None
+    p = with_object(robot_yaml, tmp_path, f"{{piece_files: [{a}, {b}], piece_poses: null}}")
+    obj = load_config(p, ["scene.object.category=Cup", "scene.object.instance=2"]).scene.object
+    assert (obj.category, obj.instance, obj.piece_files) == ("Cup", 2, None)
+    _, path, msg = issue_of(robot_yaml, [f"scene.object.file={a}", "scene.object.category=Cup"])
+    assert path == "scene.object" and "exactly one of category, file, piece_files must be given (got category, file)" \
+        in msg
+
+
+def test_a_bad_object_file_is_a_config_error_with_its_line(robot_yaml, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bad = tmp_path / "box.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 2 3\nf 1 2 4\n")
+    p = with_object(robot_yaml, tmp_path, "{file: box.obj, size_m: 0.1}")
+    line, path, msg = issue_of(p)
+    assert (line, path) == (line_of(p, "object: {file: box.obj"), "scene.object.file")
+    assert msg == f"object file {bad}: line 4: vertex 4 has a NaN coordinate"
+    line, path, msg = issue_of(robot_yaml, [f"scene.object.file={tmp_path / 'missing.obj'}"])
+    assert (line, path) == (None, "scene.object.file") and msg.endswith("missing.obj does not exist (value from --set)")
+    a, b = _box_halves(tmp_path / "meshes")
+    far = tmp_path / "meshes" / "far.obj"
+    trimesh.load(b).apply_translation((0, 0.2, 0)).export(far)
+    _, path, msg = issue_of(robot_yaml, [f"scene.object.piece_files=[{a}, {far}]"])
+    assert path == "scene.object.piece_files" and f"piece file {far} shares no seam with the other pieces" in msg
+
+
+def test_cli_refuses_a_bad_object_file_before_anything_starts(robot_yaml, tmp_path, capsys):
+    from runtime.cli import EXIT_CONFIG, main
+
+    empty, runs = tmp_path / "empty.obj", tmp_path / "runs"
+    empty.write_bytes(b"")
+    for command, *extra in (["check"], ["run", "--out", str(runs)]):
+        with pytest.raises(SystemExit) as exited:
+            main([command, str(robot_yaml), *extra, "--set", f"scene.object.file={empty}"])
+        assert exited.value.code == EXIT_CONFIG
+        assert capsys.readouterr().err.splitlines()[1] == (
+            f"  {robot_yaml}: scene.object.file: object file {empty} is empty (0 bytes) (value from --set)")
+    assert not runs.exists(), "a bad object file must start nothing"
 
 
 def test_a_gripper_force_above_the_controllers_cap_names_both_fields(robot_yaml):
