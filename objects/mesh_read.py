@@ -3,6 +3,7 @@ mesh, truncated, NaN/inf coordinates, faces out of range or degenerate) is one `
 with the line for OBJ. Repair (holes, several solids) comes after, in `objects.repair`."""
 from __future__ import annotations
 
+import io
 import struct
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from objects.errors import ObjectError
 from objects.obj_text import parse_obj
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+_TO_ASCII = bytes(range(128)) + b"?" * 128  # bytes.translate table: every non-ASCII byte becomes '?'
 
 
 def existing_file(path: Path, what: str) -> Path:
@@ -42,7 +44,7 @@ def read_mesh(path: Path, what: str) -> tuple[np.ndarray, np.ndarray]:
     else:
         if suffix == ".stl":
             _check_stl_length(data, where)
-        vertices, faces = _read_with_trimesh(path, suffix, where)
+        vertices, faces = _read_with_trimesh(path, _ascii_text(data, suffix), suffix, where)
         _check_arrays(vertices, faces, where, "triangle" if suffix == ".stl" else "vertex")
     if len(faces) == 0:
         raise ObjectError(f"{where} contains no triangles")
@@ -61,10 +63,22 @@ def _check_stl_length(data: bytes, where: str) -> None:
                           f"has {len(data)} bytes: truncated, or not an STL file")
 
 
-def _read_with_trimesh(path: Path, suffix: str, where: str) -> tuple[np.ndarray, np.ndarray]:
+def _ascii_text(data: bytes, suffix: str) -> bytes:
+    """The file with every non-ASCII byte of its text (an ASCII STL, OFF, a PLY's header) made '?', byte for byte:
+    only names and comments hold such bytes, and trimesh fails on a latin-1 one (or wants charset_normalizer)."""
+    if suffix == ".ply" and (end := data.find(b"end_header")) > 0:
+        return data[:end].translate(_TO_ASCII) + data[end:]
+    if suffix == ".off" or (suffix == ".stl" and data[:5].lower() == b"solid" and b"facet" in data[:4096]):
+        return data.translate(_TO_ASCII)
+    return data
+
+
+def _read_with_trimesh(path: Path, data: bytes, suffix: str, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """`data` is read from memory; a glTF from its path, for the buffers it names beside it."""
+    source = path if suffix in (".gltf", ".glb") else io.BytesIO(data)
     try:
         with np.errstate(all="ignore"):  # normals of NaN/inf vertices, which _check_arrays then names
-            mesh = trimesh.load(path, file_type=suffix[1:], force="mesh", process=False)
+            mesh = trimesh.load(source, file_type=suffix[1:], force="mesh", process=False)
     except Exception as error:  # trimesh raises many types for malformed files
         raise ObjectError(f"{where} cannot be read as {suffix[1:].upper()}: {error}") from error
     if not isinstance(mesh, trimesh.Trimesh):

@@ -1,4 +1,5 @@
 """Reading a mesh file: what no repair can fix is refused in one line naming the file (STL, PLY, GLB too)."""
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +73,18 @@ def test_nan_vertices_and_bad_faces_in_stl_and_ply(tmp_path):
     assert _error(tmp_path / "range.ply").endswith("face 1 refers to vertex 8, but the file has 3 vertices")
     (tmp_path / "twice.ply").write_text(header + body + "3 0 1 1\n")
     assert _error(tmp_path / "twice.ply").endswith("face 1 uses vertex 2 twice (a degenerate face)")
+
+
+def test_a_latin1_comment_reads_in_every_text_format_without_charset_normalizer(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "charset_normalizer", None)  # as in a clean environment
+    box = _box()
+    files = {".obj": {}, ".ply": {"encoding": "ascii"}, ".stl": {"file_type": "stl_ascii"}}
+    for suffix, options in files.items():
+        path = tmp_path / f"box{suffix}"
+        box.export(path, **options)
+        text = path.read_bytes()
+        path.write_bytes({".obj": b"# caf\xe9\n" + text,
+                          ".ply": text.replace(b"\nelement", b"\ncomment caf\xe9\nelement", 1),
+                          ".stl": text.replace(b"solid", b"solid caf\xe9", 1)}[suffix])
+        vertices, faces = read_mesh(path, "object file")
+        assert len(faces) == 12 and np.ptp(vertices, axis=0) == pytest.approx([0.05] * 3)
