@@ -92,7 +92,7 @@ def _repair(vertices: np.ndarray, faces: np.ndarray, where: str,
     for part in parts:
         report = replace(report, volume_before=report.volume_before + abs(float(part.volume)))
         holes, edges = _holes(part)
-        solid, rebuilt = _closed(part, holes)
+        solid, rebuilt = _closed(part, holes) if len(part.faces) >= 4 else (None, 0)  # fewer: a stray in a soup
         if solid is None or solid.volume() < settings.flat_volume * diagonal**3:
             report, open_edges = replace(report, strays_dropped=report.strays_dropped + 1), open_edges + edges
             continue

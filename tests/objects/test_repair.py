@@ -56,6 +56,9 @@ def test_what_cannot_become_a_solid_is_refused_with_the_reason(pybullet_data):
     for name in ("plane.obj", "cloth_z_up.obj"):
         with pytest.raises(ObjectError, match=rf"{name} encloses no volume: \d+ faces of open or flat surface"):
             _repaired(pybullet_data / name)
+    soup = np.random.default_rng(0).random((60, 3)) * 0.1  # 20 loose triangles
+    with pytest.raises(ObjectError, match=r"soup.obj encloses no volume: 20 faces of open or flat surface \(60 open"):
+        repair(soup, np.arange(60).reshape(-1, 3), "object file soup.obj")
     with pytest.raises(ObjectError, match="all 1 faces are degenerate"):
         repair(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0.0]]), np.array([[0, 1, 2]]), "object file line.obj")
     capsule = trimesh.creation.capsule(height=0.08, radius=0.03)
