@@ -3,6 +3,7 @@ seed) in, an AssemblyPlan out. Decoders name the bad field in their CodecError; 
 describes them."""
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +16,9 @@ from transport import fields
 from transport.codec import CodecError, decode, encode
 
 PLAN_REQUEST, PLAN = "plan_request", "plan"
+# A plan_request at perception.messages' bounds (8 parts of 16384 points and normals, the scene, the
+# imaginary shape) is ~11 MB; docs/messages.md, "Bounds".
+MAX_PLAN_REQUEST_BYTES = 16 << 20
 
 
 @dataclass(frozen=True)
@@ -31,8 +35,9 @@ def encode_plan_request(request: PlanRequest) -> bytes:
                                  "arms": list(request.arms), "seed": int(request.seed)})
 
 
-def decode_plan_request(payload: bytes) -> PlanRequest:
-    body = decode(payload, PLAN_REQUEST).body
+def decode_plan_request(payload: bytes, known_arms: Collection[str] | None = None) -> PlanRequest:
+    """`known_arms`: the names `arms` may use (the robot's arms); None accepts any two distinct names."""
+    body = decode(payload, PLAN_REQUEST, MAX_PLAN_REQUEST_BYTES).body
     arms = fields.value(body, "arms", "")
     if not (isinstance(arms, list) and len(arms) == 2 and all(isinstance(a, str) and a for a in arms)):
         raise CodecError("arms", f"must be two arm names, got {arms!r}")
@@ -42,6 +47,11 @@ def decode_plan_request(payload: bytes) -> PlanRequest:
     observation = observation_from_body(fields.record(body, "observation", ""), "observation")
     if len(observation.parts) < 2:
         raise CodecError("observation.parts", f"needs two parts, got {sorted(observation.parts)}")
+    if arms[0] == arms[1]:
+        raise CodecError("arms", f"names {arms[0]!r} twice; the two arms must differ")
+    unknown = [a for a in arms if known_arms is not None and a not in known_arms]
+    if unknown:
+        raise CodecError("arms", f"{unknown[0]!r} is not an arm of this robot; its arms: {', '.join(known_arms)}")
     return PlanRequest(observation=observation, arms=(arms[0], arms[1]), seed=seed)
 
 

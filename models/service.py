@@ -1,7 +1,10 @@
 """The inference service: an Observation (with the imaginary shape) in, an AssemblyPlan out, made by a
 pluggable policy; and `ServicePolicy`, the client that makes the service look like any in-process
-Policy to a skill."""
+Policy to a skill. `plan` does it all in the caller; a service process splits it: `decode_plan_request`
+checks the request, a worker runs `work`, and `log_plan` logs the reply (runtime/services/routes.py)."""
 from __future__ import annotations
+
+from collections.abc import Collection
 
 import numpy as np
 import rerun as rr
@@ -19,45 +22,55 @@ NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (
 
 
 class AffordanceService:
-    def __init__(self, policy: Policy, recording: rr.RecordingStream | None) -> None:
+    """`arms`: the names a request's arms must be among (the robot's); None accepts any two distinct."""
+
+    def __init__(self, policy: Policy, recording: rr.RecordingStream | None,
+                 arms: Collection[str] | None = None) -> None:
         self._policy = policy
         self._recording = recording
+        self._arms = arms
 
     def routes(self, keys: Keys) -> dict[str, Handler]:
         return {keys.plan: self.plan}
 
     def plan(self, payload: bytes) -> bytes:
-        request = decode_plan_request(payload)
-        try:
-            plan = self._policy.plan(request.observation, request.arms, np.random.default_rng(request.seed))
-        except PlanningError as error:
-            raise RequestError(NO_PLAN, str(error)) from None
-        self._log(request.observation, plan)
+        request = decode_plan_request(payload, self._arms)
+        plan = self._plan(request)
+        if self._recording is not None:
+            log_plan(self._recording, request.observation, plan)
         return encode_plan(plan)
 
-    def _log(self, obs: Observation, plan: AssemblyPlan) -> None:
-        if self._recording is None:
-            return
-        rec = self._recording
-        rec.set_time("sim_time", duration=obs.time)
-        for part, scores in plan.affordance.items():
-            if part in obs.parts:
-                rec.log(f"affordance/maps/{part}", rr.Points3D(obs.parts[part].points, colors=score_colours(scores),
-                                                               radii=0.002))
-        for index, (arm, grasp) in enumerate(plan.grasps.items()):
-            rec.log(f"affordance/proposals/{arm}/grasp",
-                    rr.Arrows3D(origins=[grasp.X_WG[:3, 3] - 0.1 * grasp.approach], vectors=[0.1 * grasp.approach],
-                                colors=[part_colour(index)], labels=[f"{arm} -> {grasp.part}"]))
-            options = plan.candidates.get(arm, [])
-            if options:
-                rec.log(f"affordance/proposals/{arm}/candidate_x_axes",
-                        rr.Arrows3D(origins=[g.X_WG[:3, 3] for g in options],
-                                    vectors=[0.04 * g.x_axis for g in options], colors=[part_colour(index)]))
-        centre = np.mean([g.contact_point for g in plan.grasps.values()], axis=0)
-        rec.log("affordance/proposals/disassembly_dir",
-                rr.Arrows3D(origins=[centre], vectors=[0.1 * plan.disassembly_dir], labels=[plan.source]))
-        rec.log("affordance/proposals/alignment",
-                rr.Transform3D(translation=plan.alignment[:3, 3], mat3x3=plan.alignment[:3, :3]))
+    def work(self, payload: bytes) -> bytes:
+        """The reply to a plan request, not logged: what a worker computes."""
+        return encode_plan(self._plan(decode_plan_request(payload, self._arms)))
+
+    def _plan(self, request: PlanRequest) -> AssemblyPlan:
+        try:
+            return self._policy.plan(request.observation, request.arms, np.random.default_rng(request.seed))
+        except PlanningError as error:
+            raise RequestError(NO_PLAN, str(error)) from None
+
+
+def log_plan(rec: rr.RecordingStream, obs: Observation, plan: AssemblyPlan) -> None:
+    rec.set_time("sim_time", duration=obs.time)
+    for part, scores in plan.affordance.items():
+        if part in obs.parts:
+            rec.log(f"affordance/maps/{part}", rr.Points3D(obs.parts[part].points, colors=score_colours(scores),
+                                                           radii=0.002))
+    for index, (arm, grasp) in enumerate(plan.grasps.items()):
+        rec.log(f"affordance/proposals/{arm}/grasp",
+                rr.Arrows3D(origins=[grasp.X_WG[:3, 3] - 0.1 * grasp.approach], vectors=[0.1 * grasp.approach],
+                            colors=[part_colour(index)], labels=[f"{arm} -> {grasp.part}"]))
+        options = plan.candidates.get(arm, [])
+        if options:
+            rec.log(f"affordance/proposals/{arm}/candidate_x_axes",
+                    rr.Arrows3D(origins=[g.X_WG[:3, 3] for g in options],
+                                vectors=[0.04 * g.x_axis for g in options], colors=[part_colour(index)]))
+    centre = np.mean([g.contact_point for g in plan.grasps.values()], axis=0)
+    rec.log("affordance/proposals/disassembly_dir",
+            rr.Arrows3D(origins=[centre], vectors=[0.1 * plan.disassembly_dir], labels=[plan.source]))
+    rec.log("affordance/proposals/alignment",
+            rr.Transform3D(translation=plan.alignment[:3, 3], mat3x3=plan.alignment[:3, :3]))
 
 
 class ServicePolicy(Policy):

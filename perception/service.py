@@ -1,5 +1,7 @@
 """The perception service: a Frame in, the Observation out (and the last one on request), logged to
-the service's recording; and the client the runtime uses to ask it."""
+the service's recording; and the client the runtime uses to ask it. `observe` does it all in the
+caller; a service process splits it: `decode_frame` checks the request, a worker runs `work`, and
+`keep` stores and logs the reply (runtime/services/routes.py)."""
 from __future__ import annotations
 
 import threading
@@ -30,15 +32,20 @@ class PerceptionService:
 
     def observe(self, payload: bytes) -> bytes:
         frame = decode_frame(payload)
-        try:
-            observation = part_clouds(frame, self._config)
-        except PerceptionError as error:
-            raise RequestError("frame", str(error)) from None
-        reply = encode_observation(observation)
+        reply = encode_observation(self._observation(frame))
+        self.keep(frame, reply)
+        return reply
+
+    def work(self, payload: bytes) -> bytes:
+        """The reply to an observe request, neither kept nor logged: what a worker computes."""
+        return encode_observation(self._observation(decode_frame(payload)))
+
+    def keep(self, frame: Frame, reply: bytes) -> None:
+        """Store `reply` (the Observation made from `frame`) as the latest and log it."""
         with self._lock:
             self._latest = reply
-        self._log(frame, observation)
-        return reply
+        if self._recording is not None:
+            _log(self._recording, frame, decode_observation(reply))
 
     def latest(self, payload: bytes) -> bytes:
         """The last Observation made; the request carries no payload."""
@@ -49,18 +56,22 @@ class PerceptionService:
                 raise RequestError("", "no observation yet: send a frame to perception/observe first")
             return self._latest
 
-    def _log(self, frame: Frame, observation: Observation) -> None:
-        if self._recording is None:
-            return
-        rec = self._recording
-        rec.set_time("sim_time", duration=frame.time)
-        for index, (name, part) in enumerate(observation.parts.items()):
-            rec.log(f"perception/{frame.camera}/parts/{name}",
-                    rr.Points3D(part.points, colors=[part_colour(index)], radii=0.002))
-            rec.log(f"perception/{frame.camera}/normals/{name}",
-                    rr.Arrows3D(origins=part.points[::16], vectors=0.01 * part.normals[::16],
-                                colors=[part_colour(index)]))
-        rec.log(f"perception/{frame.camera}/scene", rr.Points3D(observation.scene, radii=0.001))
+    def _observation(self, frame: Frame) -> Observation:
+        try:
+            return part_clouds(frame, self._config)
+        except PerceptionError as error:
+            raise RequestError("frame", str(error)) from None
+
+
+def _log(rec: rr.RecordingStream, frame: Frame, observation: Observation) -> None:
+    rec.set_time("sim_time", duration=frame.time)
+    for index, (name, part) in enumerate(observation.parts.items()):
+        rec.log(f"perception/{frame.camera}/parts/{name}",
+                rr.Points3D(part.points, colors=[part_colour(index)], radii=0.002))
+        rec.log(f"perception/{frame.camera}/normals/{name}",
+                rr.Arrows3D(origins=part.points[::16], vectors=0.01 * part.normals[::16],
+                            colors=[part_colour(index)]))
+    rec.log(f"perception/{frame.camera}/scene", rr.Points3D(observation.scene, radii=0.001))
 
 
 class PerceptionClient:

@@ -23,6 +23,9 @@ MAGIC = b"BIAS"
 SCHEMA_VERSION = 1
 _PREAMBLE = struct.Struct("<4sHI")
 _ALIGN = 8
+# The JSON header holds names and small records only (arrays travel in the data region): a bigger one is
+# refused before it is parsed.
+MAX_HEADER_BYTES = 1 << 20
 # Little-endian numeric types only: what numpy, C, Rust and JavaScript typed arrays all read directly.
 ALLOWED_DTYPES = frozenset({"|b1", "|u1", "|i1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f4", "<f8"})
 
@@ -99,11 +102,16 @@ def encode(kind: str, body: Any) -> bytes:
     return b"".join([_PREAMBLE.pack(MAGIC, SCHEMA_VERSION, len(header)), header, *chunks])
 
 
-def decode(data: bytes | bytearray | memoryview, expected_kind: str | None = None) -> Message:
-    """Parse a message; arrays come back as read-only views into `data`. Raises CodecError."""
+def decode(data: bytes | bytearray | memoryview, expected_kind: str | None = None,
+           max_bytes: int | None = None) -> Message:
+    """Parse a message of at most `max_bytes`; arrays come back as read-only views into `data`. Raises
+    CodecError."""
     buffer = memoryview(data)
     if len(buffer) == 0:
         raise CodecError("payload", "empty payload")
+    if max_bytes is not None and len(buffer) > max_bytes:
+        what = f"a {expected_kind!r} message" if expected_kind else "a message"
+        raise CodecError("payload", too_big(len(buffer), max_bytes, what))
     if len(buffer) < _PREAMBLE.size:
         raise CodecError("payload", f"{len(buffer)} bytes is shorter than the {_PREAMBLE.size}-byte preamble")
     magic, version, header_len = _PREAMBLE.unpack_from(buffer)
@@ -112,12 +120,16 @@ def decode(data: bytes | bytearray | memoryview, expected_kind: str | None = Non
     if version != SCHEMA_VERSION:
         raise CodecError("version", f"schema version {version} is not supported (this side speaks {SCHEMA_VERSION})")
     start = _PREAMBLE.size
+    if header_len > MAX_HEADER_BYTES:
+        raise CodecError("header", f"header length {header_len} is over the limit of {MAX_HEADER_BYTES} bytes")
     if start + header_len > len(buffer):
         raise CodecError("header", f"header length {header_len} runs past the end of the {len(buffer)}-byte payload")
     try:
         header = json.loads(bytes(buffer[start:start + header_len]))
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise CodecError("header", f"not valid JSON ({error})") from None
+    except RecursionError:
+        raise CodecError("header", "nested too deeply") from None
     if not isinstance(header, dict) or not {"kind", "body", "arrays"} <= header.keys():
         raise CodecError("header", "must be an object with 'kind', 'body' and 'arrays'")
     kind = header["kind"]
@@ -139,7 +151,15 @@ def decode(data: bytes | bytearray | memoryview, expected_kind: str | None = Non
             raise CodecError(path, f"scalar {value} is not finite")
         return value
 
-    return Message(kind=str(kind), version=version, body=walk(header["body"], ""))
+    try:
+        body = walk(header["body"], "")
+    except RecursionError:
+        raise CodecError("header", "nested too deeply") from None
+    return Message(kind=str(kind), version=version, body=body)
+
+
+def too_big(size: int, max_bytes: int, what: str) -> str:
+    return f"{size} bytes is over the limit of {max_bytes} bytes for {what}"
 
 
 def _arrays(specs: Any, data: memoryview) -> list[np.ndarray]:

@@ -23,8 +23,9 @@ def value(body: Any, key: str, path: str) -> Any:
 
 
 def array(body: Any, key: str, path: str, *, kind: str, shape: tuple[int | None, ...],
-          allow_empty: bool = False, allow_inf: bool = False) -> np.ndarray:
-    """`kind` is a numpy dtype kind set ('f' float, 'iu' integer, 'u' unsigned); None in `shape` = any."""
+          allow_empty: bool = False, allow_inf: bool = False, max_rows: int | None = None) -> np.ndarray:
+    """`kind` is a numpy dtype kind set ('f' float, 'iu' integer, 'u' unsigned); None in `shape` = any;
+    `max_rows` bounds the first dimension (checked before the values are scanned)."""
     where = _where(path, key)
     found = value(body, key, path)
     if not isinstance(found, np.ndarray):
@@ -34,6 +35,8 @@ def array(body: Any, key: str, path: str, *, kind: str, shape: tuple[int | None,
     if found.ndim != len(shape) or any(want is not None and got != want for got, want in zip(found.shape, shape)):
         pretty = tuple("N" if n is None else n for n in shape)
         raise CodecError(where, f"shape {found.shape} is wrong; expected {pretty}")
+    if max_rows is not None and found.ndim and found.shape[0] > max_rows:
+        raise CodecError(where, f"has {found.shape[0]} rows; at most {max_rows} are accepted")
     if found.size == 0 and not allow_empty:
         raise CodecError(where, "is empty")
     if found.dtype.kind == "f":
@@ -51,6 +54,25 @@ def number(body: Any, key: str, path: str) -> float:
     return float(found)
 
 
+def integer(body: Any, key: str, path: str, *, low: int, high: int) -> int:
+    """An integer in [low, high]; an integral float (640.0, as some JSON writers send it) counts."""
+    found = value(body, key, path)
+    integral = isinstance(found, int) or (isinstance(found, float) and found.is_integer())
+    if isinstance(found, bool) or not integral or not low <= found <= high:
+        raise CodecError(_where(path, key), f"must be an integer in [{low}, {high}], got {found!r}")
+    return int(found)
+
+
+def unit_rows(found: np.ndarray, where: str, tolerance: float) -> np.ndarray:
+    """`found` ((N, 3) floats) when every row has length 1 within `tolerance`."""
+    off = np.abs(np.linalg.norm(found.astype(np.float64), axis=1) - 1.0) > tolerance
+    if off.any():
+        first = int(np.argmax(off))
+        raise CodecError(where, f"{int(off.sum())} rows are not unit vectors (|norm - 1| > {tolerance:g}; "
+                                f"row {first} has norm {np.linalg.norm(found[first]):.4g})")
+    return found
+
+
 def string(body: Any, key: str, path: str) -> str:
     found = value(body, key, path)
     if not isinstance(found, str) or not found:
@@ -66,9 +88,11 @@ def record(body: Any, key: str, path: str) -> dict[str, Any]:
 
 
 def pose(body: Any, key: str, path: str) -> np.ndarray:
-    """A 4x4 rigid transform."""
+    """A 4x4 rigid transform (a rotation, not a reflection)."""
     found = array(body, key, path, kind="f", shape=(4, 4)).astype(np.float64)
     rotation = found[:3, :3]
-    if not np.allclose(found[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-4):
-        raise CodecError(_where(path, key), "is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)")
+    orthonormal = np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-4) and np.linalg.det(rotation) > 0
+    if not np.allclose(found[3], [0, 0, 0, 1], atol=1e-9) or not orthonormal:
+        raise CodecError(_where(path, key), "is not a rigid transform (rotation not orthonormal with determinant 1, "
+                                            "or last row not 0 0 0 1)")
     return found

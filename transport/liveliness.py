@@ -14,6 +14,26 @@ def declare_alive(session: zenoh.Session, keys: Keys, service: str) -> zenoh.Liv
     return session.liveliness().declare_token(keys.alive(service))
 
 
+class AliveToken:
+    """`service`'s token, held while `hold(True)` says it can answer and withdrawn while it cannot; it
+    starts withdrawn."""
+
+    def __init__(self, session: zenoh.Session, keys: Keys, service: str) -> None:
+        self._session, self._keys, self._service = session, keys, service
+        self._token: zenoh.LivelinessToken | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._token is not None
+
+    def hold(self, alive: bool) -> None:
+        if alive and self._token is None:
+            self._token = declare_alive(self._session, self._keys, self._service)
+        elif not alive and self._token is not None:
+            self._token.undeclare()
+            self._token = None
+
+
 class ServiceMonitor:
     """Tracks the tokens of `services`. `lost()` is cheap, non-blocking and thread-safe: the control
     loop polls it every tick."""
