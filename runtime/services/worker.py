@@ -91,7 +91,9 @@ class _Child:
 class Worker:
     """The service's side of its child. `call` runs in a server thread and blocks until the reply; `watch`
     runs in the service's main loop: it enforces deadlines, replaces dead or silent children and says
-    whether the service can answer now."""
+    whether the service can answer now. Build the Worker and call `watch` on a thread that outlives the
+    children (the main thread): a child is killed when the thread that started it ends (PR_SET_PDEATHSIG),
+    so that none outlives a service killed by SIGKILL."""
 
     def __init__(self, name: str, build: Callable[[], Handler], deadline_s: float) -> None:
         self._name, self._build, self.deadline_s = name, build, deadline_s
