@@ -6,7 +6,7 @@ fresh child takes over. Children are started by the spawn method (no copy of the
 Zenoh session) from a picklable `build` that makes the work in the child: the policy or the perception
 settings are loaded there, once per child. A ready child writes a heartbeat every HEARTBEAT_S; one silent
 for LOST_S cannot answer (stopped, or stuck in a call that holds its interpreter) and counts as down
-until it beats again; one silent for RESTART_S is replaced."""
+until it beats again; one silent for RESTART_S (by default) is replaced."""
 from __future__ import annotations
 
 import ctypes
@@ -95,8 +95,9 @@ class Worker:
     children (the main thread): a child is killed when the thread that started it ends (PR_SET_PDEATHSIG),
     so that none outlives a service killed by SIGKILL."""
 
-    def __init__(self, name: str, build: Callable[[], Handler], deadline_s: float) -> None:
-        self._name, self._build, self.deadline_s = name, build, deadline_s
+    def __init__(self, name: str, build: Callable[[], Handler], deadline_s: float,
+                 restart_s: float = RESTART_S) -> None:
+        self._name, self._build, self.deadline_s, self._restart_s = name, build, deadline_s, restart_s
         self._context = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()  # guards _child, its fields and _stopped
         self._turn = threading.Lock()  # one request in the child at a time
@@ -208,8 +209,8 @@ class Worker:
             elif not child.process.is_alive():
                 if now - child.started > _RESPAWN_S:
                     self._replace(child, f"exited with code {child.process.exitcode}")
-            elif beat and now - beat > RESTART_S:
-                self._replace(child, f"gave no heartbeat for {RESTART_S:g} s")
+            elif beat and now - beat > self._restart_s:
+                self._replace(child, f"gave no heartbeat for {self._restart_s:g} s")
             else:
                 return bool(beat) and now - beat < LOST_S
             return False

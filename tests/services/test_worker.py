@@ -111,6 +111,21 @@ def test_a_stopped_child_is_down_until_continued(watched):
     assert worker.call(b"0", time.monotonic()) == b"0"
 
 
+def test_a_child_silent_for_too_long_is_replaced():
+    watched = Watched(Worker("test", echo_work, deadline_s=1.0, restart_s=1.5)).start()
+    try:
+        worker = watched.worker
+        first = worker.pid
+        watched.wait_healthy(True, 2.0)
+        os.kill(first, signal.SIGSTOP)
+        watched.wait_healthy(False, 2.0)
+        watched.wait_healthy(True, 6.0)
+        assert worker.pid != first
+        assert worker.call(b"0", time.monotonic()) == b"0"
+    finally:
+        watched.close()
+
+
 def test_a_killed_child_is_replaced(watched):
     worker = watched.worker
     first = worker.pid
