@@ -19,7 +19,7 @@ from objects.fracture import FRACTURE_VERSION, FractureSettings, Fragment, fract
 from objects.mesh_read import existing_file
 from objects.repair import REPAIR_VERSION, RepairSettings
 from objects.shapes import SHAPE_VERSION, make_shape
-from objects.spec import ObjectSpec
+from objects.spec import MAX_EXTENT_M, MIN_EXTENT_M, ObjectSpec
 from objects.split import split_of
 from objects.store import record_from_entry, write_pieces
 
@@ -50,9 +50,9 @@ def _scaled(solid: mf.Manifold, scale: float) -> mf.Manifold:
 
 
 def external_inputs(spec: ObjectSpec) -> dict:
-    """What shapes a user's mesh besides its bytes: the loader, the repair and the size asked for."""
+    """What shapes a user's mesh besides its bytes: the loader, the repair, the sizes it accepts and the one asked for."""
     return {"loader": loaders.LOADER_VERSION, "repair": [REPAIR_VERSION, asdict(RepairSettings())],
-            "size_m": spec.size_m}
+            "extent_m": [MIN_EXTENT_M, MAX_EXTENT_M], "size_m": spec.size_m}
 
 
 def plan_build(spec: ObjectSpec, fracture_settings: FractureSettings = FractureSettings(),

@@ -8,8 +8,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from objects.categories import BOTTLE_CATEGORIES, CATEGORIES
 
-# A graspable household object's longest side: outside this a mesh is almost surely in other units.
-MIN_EXTENT_M, MAX_EXTENT_M = 0.02, 1.0
+# A graspable object's longest side: smaller, a mesh is almost surely in other units; larger, two Pandas cannot
+# carry it over the 0.8 m table (the procedural benchmark's objects are 0.1-0.3 m).
+MIN_EXTENT_M, MAX_EXTENT_M = 0.02, 0.5
 # The object's sources, each with the fields that mean something only with it: setting one source by --set
 # drops the others' fields that came from the file (runtime.config.loader).
 SOURCES: dict[str, tuple[str, ...]] = {

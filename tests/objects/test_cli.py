@@ -77,7 +77,7 @@ def test_add_refuses_a_bad_mesh_in_one_line(tmp_path, capsys):
     assert capsys.readouterr().err == (f"error: object file {bad}: line 4: face 1 refers to vertex 4, but the file "
                                        "has 3 vertices\n")
     assert main(["add", str(bad), "--size-m", "3", "--cache-dir", str(tmp_path)]) == 2
-    assert "size_m: Input should be less than or equal to 1" in capsys.readouterr().err
+    assert "size_m: Input should be less than or equal to 0.5" in capsys.readouterr().err
 
 
 def test_add_a_folder_of_piece_files(cut_cylinder_asset, cut_cylinder_files, objects_cache, capsys):
