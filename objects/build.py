@@ -50,7 +50,7 @@ def _scaled(solid: mf.Manifold, scale: float) -> mf.Manifold:
 
 
 def external_inputs(spec: ObjectSpec) -> dict:
-    """What shapes a user's mesh besides its bytes: the loader, the repair, the sizes it accepts and the one asked for."""
+    """What shapes a user's mesh besides its bytes: the loader, the repair, the sizes accepted and the one asked."""
     return {"loader": loaders.LOADER_VERSION, "repair": [REPAIR_VERSION, asdict(RepairSettings())],
             "extent_m": [MIN_EXTENT_M, MAX_EXTENT_M], "size_m": spec.size_m}
 
