@@ -1,7 +1,7 @@
 """The inference service: an Observation (with the imaginary shape) in, an AssemblyPlan out, made by a
 pluggable policy; and `ServicePolicy`, the client that makes the service look like any in-process
-Policy to a skill. `plan` does it all in the caller; a service process splits it: `decode_plan_request`
-checks the request, a worker runs `work`, and `log_plan` logs the reply (runtime/services/routes.py)."""
+Policy to a skill. A service process splits the work: `decode_plan_request` checks the request, a worker
+runs `work`, and `log_plan` logs the reply (runtime/services/routes.py)."""
 from __future__ import annotations
 
 from collections.abc import Collection
@@ -16,7 +16,7 @@ from perception.colours import part_colour, score_colours
 from perception.observation import Observation
 from transport.codec import RequestError
 from transport.keys import Keys
-from transport.rpc import Client, Handler, ServiceError
+from transport.rpc import Client, ServiceError
 
 NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (PlanningError)
 
@@ -24,31 +24,18 @@ NO_PLAN = "plan"  # the error field of a reply saying the policy found no plan (
 class AffordanceService:
     """`arms`: the names a request's arms must be among (the robot's); None accepts any two distinct."""
 
-    def __init__(self, policy: Policy, recording: rr.RecordingStream | None,
-                 arms: Collection[str] | None = None) -> None:
+    def __init__(self, policy: Policy, arms: Collection[str] | None = None) -> None:
         self._policy = policy
-        self._recording = recording
         self._arms = arms
 
-    def routes(self, keys: Keys) -> dict[str, Handler]:
-        return {keys.plan: self.plan}
-
-    def plan(self, payload: bytes) -> bytes:
-        request = decode_plan_request(payload, self._arms)
-        plan = self._plan(request)
-        if self._recording is not None:
-            log_plan(self._recording, request.observation, plan)
-        return encode_plan(plan)
-
     def work(self, payload: bytes) -> bytes:
-        """The reply to a plan request, not logged: what a worker computes."""
-        return encode_plan(self._plan(decode_plan_request(payload, self._arms)))
-
-    def _plan(self, request: PlanRequest) -> AssemblyPlan:
+        """The reply to a plan request (not logged): what a worker computes."""
+        request = decode_plan_request(payload, self._arms)
         try:
-            return self._policy.plan(request.observation, request.arms, np.random.default_rng(request.seed))
+            plan = self._policy.plan(request.observation, request.arms, np.random.default_rng(request.seed))
         except PlanningError as error:
             raise RequestError(NO_PLAN, str(error)) from None
+        return encode_plan(plan)
 
 
 def log_plan(rec: rr.RecordingStream, obs: Observation, plan: AssemblyPlan) -> None:

@@ -1,7 +1,7 @@
 """The perception service: a Frame in, the Observation out (and the last one on request), logged to
-the service's recording; and the client the runtime uses to ask it. `observe` does it all in the
-caller; a service process splits it: `decode_frame` checks the request, a worker runs `work`, and
-`keep` stores and logs the reply (runtime/services/routes.py)."""
+the service's recording; and the client the runtime uses to ask it. A service process splits the work:
+`decode_frame` checks the request, a worker runs `work`, and `keep` stores and logs the reply
+(runtime/services/routes.py)."""
 from __future__ import annotations
 
 import threading
@@ -17,7 +17,7 @@ from perception.messages import decode_frame, decode_observation, encode_frame, 
 from perception.observation import Observation
 from transport.codec import RequestError
 from transport.keys import Keys
-from transport.rpc import Client, Handler
+from transport.rpc import Client
 
 
 class PerceptionService:
@@ -26,15 +26,6 @@ class PerceptionService:
         self._recording = recording
         self._latest: bytes | None = None
         self._lock = threading.Lock()
-
-    def routes(self, keys: Keys) -> dict[str, Handler]:
-        return {keys.observe: self.observe, keys.latest_observation: self.latest}
-
-    def observe(self, payload: bytes) -> bytes:
-        frame = decode_frame(payload)
-        reply = encode_observation(self._observation(frame))
-        self.keep(frame, reply)
-        return reply
 
     def work(self, payload: bytes) -> bytes:
         """The reply to an observe request, neither kept nor logged: what a worker computes."""

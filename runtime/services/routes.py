@@ -67,7 +67,7 @@ def affordance_work(settings: AffordanceServiceConfig, arms: tuple[str, ...]) ->
         policy = make_policy(settings.policy, settings.params)
     except ResolveError as error:
         raise WorkError(f"services.affordance: {error}") from None
-    return AffordanceService(policy, recording=None, arms=arms).work
+    return AffordanceService(policy, arms=arms).work
 
 
 def affordance_routes(recording: rr.RecordingStream | None, keys: Keys, arms: tuple[str, ...],
