@@ -81,10 +81,6 @@ def observation_body(obs: Observation) -> dict[str, Any]:
     }
 
 
-def _where(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
 def _at_most_parts(record: dict[str, Any], where: str) -> dict[str, Any]:
     if len(record) > MAX_PARTS:
         raise CodecError(where, f"has {len(record)} parts; at most {MAX_PARTS} are accepted")
@@ -92,22 +88,23 @@ def _at_most_parts(record: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def observation_from_body(body: Any, path: str) -> Observation:
-    parts_body = _at_most_parts(fields.record(body, "parts", path), _where(path, "parts"))
+    parts_body = _at_most_parts(fields.record(body, "parts", path), fields.field_path(path, "parts"))
     if not parts_body:
-        raise CodecError(_where(path, "parts"), "is empty: no part was observed")
+        raise CodecError(fields.field_path(path, "parts"), "is empty: no part was observed")
     parts = {}
     for name, part in parts_body.items():
-        where = _where(path, f"parts.{name}")
+        where = fields.field_path(path, f"parts.{name}")
         points = fields.array(part, "points", where, kind="f", shape=(None, 3), max_rows=MAX_PART_POINTS)
         normals = fields.array(part, "normals", where, kind="f", shape=(points.shape[0], 3))
         parts[name] = PartCloud(points=points, normals=fields.unit_rows(normals, f"{where}.normals", NORMAL_TOLERANCE))
     scene = fields.array(body, "scene", path, kind="f", shape=(None, 3), allow_empty=True, max_rows=MAX_SCENE_POINTS)
-    imaginary_body = _at_most_parts(fields.record(body, "imaginary", path), _where(path, "imaginary"))
-    imaginary = {name: fields.array(imaginary_body, name, _where(path, "imaginary"), kind="f", shape=(None, 3),
+    at_imaginary = fields.field_path(path, "imaginary")
+    imaginary_body = _at_most_parts(fields.record(body, "imaginary", path), at_imaginary)
+    imaginary = {name: fields.array(imaginary_body, name, at_imaginary, kind="f", shape=(None, 3),
                                     max_rows=MAX_IMAGINARY_POINTS) for name in imaginary_body}
     poses_body = fields.record(body, "poses", path) if isinstance(body, dict) and "poses" in body else {}
-    poses = {name: fields.pose(poses_body, name, _where(path, "poses"))
-             for name in _at_most_parts(poses_body, _where(path, "poses"))}
+    poses = {name: fields.pose(poses_body, name, fields.field_path(path, "poses"))
+             for name in _at_most_parts(poses_body, fields.field_path(path, "poses"))}
     return Observation(parts=parts, scene=scene, time=fields.number(body, "time", path), imaginary=imaginary,
                        poses=poses)
 

@@ -10,7 +10,8 @@ import numpy as np
 from transport.codec import CodecError
 
 
-def _where(path: str, key: str) -> str:
+def field_path(path: str, key: str) -> str:
+    """The dotted path of `key` in the record at `path`."""
     return f"{path}.{key}" if path else key
 
 
@@ -18,7 +19,7 @@ def value(body: Any, key: str, path: str) -> Any:
     if not isinstance(body, dict):
         raise CodecError(path, f"must be a record, got {type(body).__name__}")
     if key not in body:
-        raise CodecError(_where(path, key), "missing")
+        raise CodecError(field_path(path, key), "missing")
     return body[key]
 
 
@@ -26,7 +27,7 @@ def array(body: Any, key: str, path: str, *, kind: str, shape: tuple[int | None,
           allow_empty: bool = False, allow_inf: bool = False, max_rows: int | None = None) -> np.ndarray:
     """`kind` is a numpy dtype kind set ('f' float, 'iu' integer, 'u' unsigned); None in `shape` = any;
     `max_rows` bounds the first dimension (checked before the values are scanned)."""
-    where = _where(path, key)
+    where = field_path(path, key)
     found = value(body, key, path)
     if not isinstance(found, np.ndarray):
         raise CodecError(where, f"must be an array, got {type(found).__name__}")
@@ -50,7 +51,7 @@ def array(body: Any, key: str, path: str, *, kind: str, shape: tuple[int | None,
 def number(body: Any, key: str, path: str) -> float:
     found = value(body, key, path)
     if isinstance(found, bool) or not isinstance(found, (int, float)):
-        raise CodecError(_where(path, key), f"must be a number, got {found!r}")
+        raise CodecError(field_path(path, key), f"must be a number, got {found!r}")
     return float(found)
 
 
@@ -59,7 +60,7 @@ def integer(body: Any, key: str, path: str, *, low: int, high: int) -> int:
     found = value(body, key, path)
     integral = isinstance(found, int) or (isinstance(found, float) and found.is_integer())
     if isinstance(found, bool) or not integral or not low <= found <= high:
-        raise CodecError(_where(path, key), f"must be an integer in [{low}, {high}], got {found!r}")
+        raise CodecError(field_path(path, key), f"must be an integer in [{low}, {high}], got {found!r}")
     return int(found)
 
 
@@ -76,14 +77,14 @@ def unit_rows(found: np.ndarray, where: str, tolerance: float) -> np.ndarray:
 def string(body: Any, key: str, path: str) -> str:
     found = value(body, key, path)
     if not isinstance(found, str) or not found:
-        raise CodecError(_where(path, key), f"must be a non-empty string, got {found!r}")
+        raise CodecError(field_path(path, key), f"must be a non-empty string, got {found!r}")
     return found
 
 
 def record(body: Any, key: str, path: str) -> dict[str, Any]:
     found = value(body, key, path)
     if not isinstance(found, dict):
-        raise CodecError(_where(path, key), f"must be a record, got {type(found).__name__}")
+        raise CodecError(field_path(path, key), f"must be a record, got {type(found).__name__}")
     return found
 
 
@@ -93,6 +94,6 @@ def pose(body: Any, key: str, path: str) -> np.ndarray:
     rotation = found[:3, :3]
     orthonormal = np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-4) and np.linalg.det(rotation) > 0
     if not np.allclose(found[3], [0, 0, 0, 1], atol=1e-9) or not orthonormal:
-        raise CodecError(_where(path, key), "is not a rigid transform (rotation not orthonormal with determinant 1, "
-                                            "or last row not 0 0 0 1)")
+        raise CodecError(field_path(path, key), "is not a rigid transform (rotation not orthonormal with "
+                                                "determinant 1, or last row not 0 0 0 1)")
     return found
