@@ -169,16 +169,10 @@ def held_finger_half(points_G: np.ndarray) -> float:
 def _boxes_overlap(Ra: np.ndarray, ca: np.ndarray, ha: np.ndarray, Rb: np.ndarray, cb: np.ndarray,
                    hb: np.ndarray) -> bool:
     """Separating-axis test for two oriented boxes (rotations, centres, half extents; one frame)."""
-    axes = [*Ra.T, *Rb.T] + [np.cross(a, b) for a in Ra.T for b in Rb.T]
-    d = cb - ca
-    for axis in axes:
-        n = np.linalg.norm(axis)
-        if n < 1e-9:
-            continue
-        axis = axis / n
-        if abs(d @ axis) > np.abs(Ra.T @ axis) @ ha + np.abs(Rb.T @ axis) @ hb:
-            return False
-    return True
+    axes = np.vstack([Ra.T, Rb.T, np.cross(Ra.T[:, None, :], Rb.T[None, :, :]).reshape(9, 3)])
+    norms = np.linalg.norm(axes, axis=1)
+    axes = axes[norms >= 1e-9] / norms[norms >= 1e-9, None]  # parallel edges give no axis
+    return not np.any(np.abs(axes @ (cb - ca)) > np.abs(axes @ Ra) @ ha + np.abs(axes @ Rb) @ hb)
 
 
 def hands_collide(X_a: np.ndarray, X_b: np.ndarray, margin: float = 0.0,

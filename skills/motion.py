@@ -32,6 +32,18 @@ def solve_ik_within_limits(ctx: SkillContext, arm: str, X: np.ndarray, seed: np.
     return q
 
 
+def goals_for(ctx: SkillContext, targets: dict[str, np.ndarray],
+              seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray] | None:
+    """Joint goals (`solve_ik_within_limits`) for every arm's TCP target, or None as soon as one arm has
+    none: the arms after it are not solved (a target IK cannot reach costs it all its restarts)."""
+    goals = {}
+    for arm, X in targets.items():
+        if (q := solve_ik_within_limits(ctx, arm, X, None if seeds is None else seeds[arm])) is None:
+            return None
+        goals[arm] = q
+    return goals
+
+
 def move_joints(ctx: SkillContext, goals: dict[str, np.ndarray], speed: float = 1.0, tol: float = 2e-3,
                 accel: float | None = None) -> Wait:
     """Move the named arms to joint goals together (`speed`, `accel`: fractions of the velocity and

@@ -34,6 +34,13 @@ class RollingResistance:
             if not w.any():
                 continue
             com_offset_W = plant.EvalBodyPoseInWorld(context, body).rotation() @ com_B
-            v_com = V.translational() + np.cross(w, com_offset_W)
+            v_com = V.translational() + _cross(w, com_offset_W)
             w_new = self._decay * w
-            plant.SetFreeBodySpatialVelocity(context, body, SpatialVelocity(w_new, v_com - np.cross(w_new, com_offset_W)))
+            plant.SetFreeBodySpatialVelocity(context, body, SpatialVelocity(w_new, v_com - _cross(w_new, com_offset_W)))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`np.cross` of two 3-vectors, the same arithmetic without its overhead (~10x: this runs every tick)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

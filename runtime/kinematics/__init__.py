@@ -8,11 +8,14 @@ configured limits at every iteration (the solution stays close to the seed, whic
 Where that stalls (near a joint limit, far targets; it stops as soon as its progress could not reach the
 tolerances in the iterations left) Drake's `InverseKinematics` solves the constrained problem: TCP
 position and orientation within the tolerances, joints within the limits, the smallest squared distance
-to the seed. Random restarts of both come last.
+to the seed. Random restarts of both come last. The answer depends on nothing but the arm, the target,
+the seed and the tolerances (the restarts' generator is seeded afresh), so the latest answers are kept and
+an identical question is answered from them.
 """
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +40,7 @@ IK_DAMPING = 1e-2
 IK_MAX_STEP_RAD = 0.3
 IK_STALL_WINDOW = 40  # iterations
 IK_STALL_MARGIN = 4.0
+IK_MEMO_SIZE = 4096  # answers kept (a search asks the same target from the same seed again and again)
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,7 @@ class Kinematics:
                             for arm, instance in self._instances.items()}
         self._reach = {arm: PandaReach.measure(model.joint_origins, self._q_min[3], self._q_max[3])
                        for arm, model in self._tcp_models.items()}
+        self._memo: OrderedDict[tuple, np.ndarray | None] = OrderedDict()
 
     def _check_arm(self, arm: str) -> None:
         if arm not in self._instances:
@@ -170,9 +175,21 @@ class Kinematics:
         starting from `q_seed`; None if none was found."""
         self._check_arm(arm)
         X_WG_target = np.asarray(X_WG_target, dtype=float)
+        seed = np.clip(np.asarray(q_seed, dtype=float), self._q_min, self._q_max)
+        key = (arm, X_WG_target.tobytes(), seed.tobytes(), float(pos_tol), float(rot_tol_rad))
+        if key in self._memo:
+            self._memo.move_to_end(key)
+        else:
+            self._memo[key] = self._solve(arm, X_WG_target, seed, pos_tol, rot_tol_rad)
+            if len(self._memo) > IK_MEMO_SIZE:
+                self._memo.popitem(last=False)
+        q = self._memo[key]
+        return None if q is None else q.copy()
+
+    def _solve(self, arm: str, X_WG_target: np.ndarray, seed: np.ndarray, pos_tol: float,
+               rot_tol_rad: float) -> np.ndarray | None:
         if self._reach[arm].excludes(X_WG_target, pos_tol, rot_tol_rad):
             return None
-        seed = np.clip(np.asarray(q_seed, dtype=float), self._q_min, self._q_max)
         rng = np.random.default_rng(0)
         for attempt in range(IK_RESTARTS):
             start = seed if attempt == 0 else np.clip(

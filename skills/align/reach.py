@@ -13,7 +13,7 @@ from skills.arm_clearance import chain_segments, clash, lowest_link_z
 from skills.context import SkillContext
 from skills.geometry import translated, turned_about
 from skills.hand import FINGER_OPEN_HALF, held_finger_half
-from skills.motion import solve_ik_within_limits
+from skills.motion import goals_for
 
 ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
 SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
@@ -34,9 +34,7 @@ def goals_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, gap: float
     """Joint goals that put the held pieces (X_G_P per arm) `gap` from assembled at M, or None if an arm
     cannot reach its pose."""
     targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
-    goals = {arm: solve_ik_within_limits(ctx, arm, X, None if seeds is None else seeds[arm])
-             for arm, X in targets.items()}
-    return goals if all(q is not None for q in goals.values()) else None
+    return goals_for(ctx, targets, seeds)
 
 
 def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float,

@@ -38,7 +38,7 @@ from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIF
 from skills.align.targets import gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
-from skills.motion import move_until_blocked, solve_ik_within_limits
+from skills.motion import goals_for, move_until_blocked
 from skills.task_state import Alignment
 
 # An alignment pose found: (M, roll in deg, the gripper targets, the joint goals), per arm where a dict.
@@ -165,8 +165,7 @@ class AlignSkill(Skill):
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
         for M, roll in alignment_poses(planned, direction):
             targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
-            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in targets.items()}
-            if any(q is None for q in goals.values()):
+            if (goals := goals_for(ctx, targets)) is None:
                 continue
             reachable = reachable or (M, roll, targets, goals)
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
@@ -215,8 +214,8 @@ class AlignSkill(Skill):
             in_hand = again
             if all(dp <= p.correct_m and dq <= p.correct_deg for dp, dq in misses.values()):
                 break
-            goals = {arm: solve_ik_within_limits(ctx, arm, X) for arm, X in gripper_targets(pieces, again).items()}
-            if any(q is None for q in goals.values()) or goals_at(ctx, M, direction, 0.0, again, goals) is None:
+            goals = goals_for(ctx, gripper_targets(pieces, again))
+            if goals is None or goals_at(ctx, M, direction, 0.0, again, goals) is None:
                 found, _ = self._reachable_alignment(planned, direction, again, self._gap)
                 if found is None:
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")

@@ -230,3 +230,18 @@ def test_descent_gives_up_when_its_progress_cannot_reach_the_tolerance_in_time()
     assert not _stalled(list(50.0 * 0.9 ** np.arange(window + 1)), 100)  # 10 % an iteration: in time
     assert _stalled(list(50.0 * 0.999 ** np.arange(window + 1)), 100)  # 0.1 % an iteration: ~3900 needed
     assert not _stalled(list(1.05 * 0.999 ** np.arange(window + 1)), 100)  # but 5 % away, it gets there
+
+
+def test_an_identical_question_is_answered_from_the_memo_with_the_same_answer(arms, monkeypatch):
+    fresh = Kinematics(arms)
+    X = fresh.tcp_pose("left", limits.Q_READY + 0.2)
+    q = fresh.solve_ik("left", X, limits.Q_READY)
+    assert q is not None
+    q[:] = 0.0  # the caller's copy: changing it changes nothing kept
+    monkeypatch.setattr(fresh, "_descend", lambda *a: pytest.fail("solved again"))
+    again = fresh.solve_ik("left", X, limits.Q_READY)
+    np.testing.assert_allclose(fresh.tcp_pose("left", again), X, atol=2e-3)
+    monkeypatch.undo()
+    # another seed, arm or tolerance is another question
+    other = fresh.solve_ik("left", X, limits.Q_READY + 0.01)
+    assert other is not None and not np.array_equal(other, again)
