@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skills.motion import (COMPLIANT_SPEED, Reaction, close_grippers, move_joints, move_until, move_until_blocked,
-                           solve_ik_within_limits, stream_tcp)
+from skills.motion import (COMPLIANT_SPEED, Reaction, close_grippers, goals_for, move_joints, move_until,
+                           move_until_blocked, solve_ik_within_limits, stream_tcp)
 from tests.skills.fake_robot import FakeController, drive, fake_context
 
 GOAL = np.full(7, 0.5)
@@ -81,3 +81,20 @@ def test_close_grippers_gives_each_arm_its_force():
     robot = FakeController()
     drive(close_grippers(fake_context(robot), {"left": 60.0, "right": 40.0}), robot)
     assert robot.grippers == [("left", 0.0, 60.0), ("right", 0.0, 40.0)]
+
+
+def test_goals_for_every_arm_or_none_without_solving_the_arms_after_one_that_has_none():
+    ctx = fake_context(FakeController())
+    asked: list[str] = []
+
+    def ik(arm, X, seed=None, tolerance=None):
+        asked.append(arm)
+        return None if X[0, 3] > 1.0 else np.full(7, X[0, 3])
+
+    ctx.solve_ik = ik
+    near, far = np.eye(4), np.eye(4)
+    far[0, 3] = 2.0
+    goals = goals_for(ctx, {"left": near, "right": near})
+    assert set(goals) == {"left", "right"} and asked == ["left", "right"]
+    asked.clear()
+    assert goals_for(ctx, {"left": far, "right": near}) is None and asked == ["left"]
