@@ -88,9 +88,10 @@ def _at_most_parts(record: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def observation_from_body(body: Any, path: str) -> Observation:
-    parts_body = _at_most_parts(fields.record(body, "parts", path), fields.field_path(path, "parts"))
+    at_parts = fields.field_path(path, "parts")
+    parts_body = _at_most_parts(fields.record(body, "parts", path), at_parts)
     if not parts_body:
-        raise CodecError(fields.field_path(path, "parts"), "is empty: no part was observed")
+        raise CodecError(at_parts, "is empty: no part was observed")
     parts = {}
     for name, part in parts_body.items():
         where = fields.field_path(path, f"parts.{name}")
@@ -103,8 +104,8 @@ def observation_from_body(body: Any, path: str) -> Observation:
     imaginary = {name: fields.array(imaginary_body, name, at_imaginary, kind="f", shape=(None, 3),
                                     max_rows=MAX_IMAGINARY_POINTS) for name in imaginary_body}
     poses_body = fields.record(body, "poses", path) if isinstance(body, dict) and "poses" in body else {}
-    poses = {name: fields.pose(poses_body, name, fields.field_path(path, "poses"))
-             for name in _at_most_parts(poses_body, fields.field_path(path, "poses"))}
+    at_poses = fields.field_path(path, "poses")
+    poses = {name: fields.pose(poses_body, name, at_poses) for name in _at_most_parts(poses_body, at_poses)}
     return Observation(parts=parts, scene=scene, time=fields.number(body, "time", path), imaginary=imaginary,
                        poses=poses)
 

@@ -171,7 +171,8 @@ def _boxes_overlap(Ra: np.ndarray, ca: np.ndarray, ha: np.ndarray, Rb: np.ndarra
     """Separating-axis test for two oriented boxes (rotations, centres, half extents; one frame)."""
     axes = np.vstack([Ra.T, Rb.T, np.cross(Ra.T[:, None, :], Rb.T[None, :, :]).reshape(9, 3)])
     norms = np.linalg.norm(axes, axis=1)
-    axes = axes[norms >= 1e-9] / norms[norms >= 1e-9, None]  # parallel edges give no axis
+    some = norms >= 1e-9  # parallel edges give no axis
+    axes = axes[some] / norms[some, None]
     return not np.any(np.abs(axes @ (cb - ca)) > np.abs(axes @ Ra) @ ha + np.abs(axes @ Rb) @ hb)
 
 

@@ -10,11 +10,13 @@ from hw.panda.model import franka_panda_dir
 
 def test_the_texture_is_small_and_keeps_the_original_colours():
     source = franka_panda_dir() / "meshes"
-    original = np.asarray(Image.open(source / "visual" / "colors.png").convert("RGB")).reshape(-1, 3)
-    small = np.asarray(Image.open(clean_mesh_dir(source) / "visual" / "colors.png").convert("RGB"))
-    assert max(small.shape[:2]) <= TEXTURE_MAX_PX < max(Image.open(source / "visual" / "colors.png").size)
+    with Image.open(source / "visual" / "colors.png") as image:
+        original = np.asarray(image.convert("RGB"))
+    with Image.open(clean_mesh_dir(source) / "visual" / "colors.png") as image:
+        small = np.asarray(image.convert("RGB"))
+    assert max(small.shape[:2]) <= TEXTURE_MAX_PX < max(original.shape[:2])
     # nearest texels: every colour of the copy is one of the original's (no blends a renderer never showed)
-    palette = {tuple(c) for c in original.tolist()}
+    palette = {tuple(c) for c in original.reshape(-1, 3).tolist()}
     assert all(tuple(c) in palette for c in small.reshape(-1, 3).tolist())
 
 
