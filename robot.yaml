@@ -49,7 +49,7 @@ task:
       # The Franka Hand's continuous force (controller.gripper.max_force_n caps every command there; the
       # hand's 140 N peak is not for holding): at 60 N the pieces turned 20-40 deg in the hand on the carry.
       params: {grasp_force_n: 70}
-      timeout_s: 12
+      timeout_s: 18   # a turn seam-down (skills/pick/turn.py) takes ~10 s of it
       retries: 5
       transitions: {succeeded: align, failed: fail, timed_out: fail}
     align:

@@ -45,6 +45,7 @@ class TaskState:
     imaginary_points: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (N, 3) imaginary shape, object frame
     imaginary_normals: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (N, 3) its outward normals
     table_registration: dict[str, np.ndarray] = field(default_factory=dict)  # part -> X_W_model on the table
+    turns: int = 0  # pieces `pick` turned seam-down so far (skills/pick/turn.py)
     in_hand_measured: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # ^ arm -> (TCP pose at its grasp, the latest measured X_G_P)
     alignment: Alignment | None = None

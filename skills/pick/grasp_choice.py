@@ -4,7 +4,8 @@ pose and the assembled pose (skills/align/reach.py), and that leaves room once t
 for the other hands and for the other pieces."""
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
@@ -20,8 +21,17 @@ from skills.pick.params import PickParams
 Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
 
 
+@dataclass(frozen=True)
+class GraspChoice:
+    grasps: Choice
+    fit: int  # how the chosen set aligns (skills/align/reach.FITS); UNREACHABLE where it was not checked
+    # arm -> whether any of its options clears the other pieces once assembled (False: whatever grasp it
+    # takes, its hand runs into the other piece on the way in)
+    clears_pieces: dict[str, bool]
+
+
 def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan: AssemblyPlan,
-                  held: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> Choice | str:
+                  held: dict[str, np.ndarray], poses: dict[str, np.ndarray]) -> GraspChoice | str:
     """For each active arm, an untried candidate with IK solutions for its hover, pre-grasp and grasp
     poses: the set that aligns best (skills/align/reach.FITS: both arms reach an alignment pose and the
     assembled pose with nothing meeting, with room to spare or with the clearance asked; nothing meeting
@@ -96,7 +106,10 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     if found is None:
         empty = [arm for arm in active if not any(reachable(arm, k) for k in range(len(options[arm])))]
         return f"{', '.join(empty) or active[0]}: no reachable grasp candidate left"
-    return {arm: (options[arm][k][1], *reachable(arm, k)) for arm, k in found.items()}
+    clears = {arm: any(room.of_pieces((arm, k), arm, g.X_WG, g.part) for k, (_, g) in enumerate(options[arm]))
+              for arm in active}
+    return GraspChoice({arm: (options[arm][k][1], *reachable(arm, k)) for arm, k in found.items()},
+                       best[0][0], clears)
 
 
 def candidate_sets(counts: list[int]) -> list[tuple[int, ...]]:

@@ -32,3 +32,13 @@ class PickParams(SkillParams):
     alignment_clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005
     alignment_checks: Annotated[int, Field(ge=0, le=200)] = 6
     replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
+    # When no grasp set lets the hands meet (skills/pick/turn.py): a piece is turned seam-down and set down
+    # again, at most `max_turns` times an episode, only if its seam faces more than `turn_min_deg` from down
+    # and the grasp can set it down with the seam within `turn_max_off_deg` of down (else it tips back).
+    max_turns: Annotated[int, Field(ge=0, le=4)] = 2
+    turn_min_deg: Annotated[float, Field(ge=0.0, le=180.0)] = 45.0
+    turn_max_off_deg: Annotated[float, Field(ge=0.0, le=180.0)] = 60.0
+    turn_lift_m: Annotated[float, Field(ge=0.05, le=0.4)] = 0.15
+    turn_drop_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.01
+    turn_max_drop_m: Annotated[float, Field(ge=0.0, le=0.1)] = 0.025
+    turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)

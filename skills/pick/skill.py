@@ -34,8 +34,10 @@ from skills.motion import (blocked, close_grippers, move_grippers, move_until, m
                            solve_ik_within_limits)
 from skills.observation import displacement, observe_parts
 from skills.pick.draw import log_grasps
-from skills.pick.grasp_choice import choose_grasps
+from skills.align.reach import MEETS
+from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import PickParams
+from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_on_table
 
 
@@ -90,9 +92,12 @@ class PickSkill(Skill):
             plan = self._follow_moved_pieces(plan, before, active)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
-        chosen = choose_grasps(ctx, p, active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped}, self.piece_poses())
-        if isinstance(chosen, str):
-            return Result.fail(chosen)
+        choice = choose_grasps(ctx, p, active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped}, self.piece_poses())
+        if isinstance(choice, str):
+            return Result.fail(choice)
+        if (turn := self._piece_to_turn(choice, plan, active)) is not None:
+            return (yield from self._turn(choice, turn))
+        chosen = choice.grasps
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
             f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
@@ -153,6 +158,53 @@ class PickSkill(Skill):
             yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in bad}, p.speed)
             return Result.fail("; ".join(bad.values()))
         return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
+
+    def _piece_to_turn(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
+                       ) -> tuple[str, np.ndarray, np.ndarray] | None:
+        """(arm, its piece's pose, where its seam faces) of the piece to turn seam-down before picking
+        (skills/pick/turn.py), None to pick as chosen: only when no grasp set lets the hands meet (the best
+        checked one has something meeting at the alignment gap already), no piece is held, turns are left,
+        and a piece's seam faces more than `turn_min_deg` from down and its chosen grasp can set it down
+        seam-down (`placements`). The arm whose hand meets the other
+        piece whatever grasp it takes goes first, then the piece whose seam faces furthest from down."""
+        ctx, p = self.ctx, self.params
+        if ctx.task.turns >= p.max_turns or p.alignment_checks == 0 or choice.fit > MEETS \
+                or len(active) < len(ctx.arms):
+            return None
+        poses, shapes = self.piece_poses(), ctx.task.imaginary_points
+        options = []
+        for arm in active:
+            part = ctx.task.parts.get(arm)
+            if part not in poses or part not in shapes:
+                return None
+            seam = seam_direction(plan, ctx.arms, arm, poses[part])
+            off = seam_off_down_deg(seam)
+            grasp = choice.grasps[arm][0]
+            if off > p.turn_min_deg and placements(grasp.X_WG, poses[part], shapes[part], seam,
+                                                   ctx.cfg.scene.table.top_z, p.turn_drop_m, p.turn_max_drop_m,
+                                                   p.turn_max_off_deg):
+                options.append(((not choice.clears_pieces[arm], off), arm, poses[part], seam))
+        if not options:
+            return None
+        _, arm, pose, seam = max(options, key=lambda o: o[0])
+        return arm, pose, seam
+
+    def _turn(self, choice: GraspChoice, turn: tuple[str, np.ndarray, np.ndarray]) -> Run:
+        """Turn one piece seam-down with the grasp chosen for it, then fail the attempt: the retry plans
+        again where the pieces lie now."""
+        ctx, p = self.ctx, self.params
+        arm, pose, seam = turn
+        grasp, q_pre, q_grasp, q_hover = choice.grasps[arm]
+        seen = ctx.task.plan_observation
+        width = pregrasp_width((seen.parts[grasp.part].points - grasp.X_WG[:3, 3]) @ grasp.X_WG[:3, :3])
+        ctx.log(f"pick: no grasp set lets the hands meet; {arm} turns {grasp.part!r} seam-down first (its seam "
+                f"faces {seam_off_down_deg(seam):.0f} deg from down)", "WARN")
+        ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
+        ctx.task.forget_plan()  # the piece will lie elsewhere
+        outcome = yield from turn_seam_down(ctx, p, arm, grasp, q_pre, q_grasp, q_hover, pose,
+                                            ctx.task.imaginary_points[grasp.part], seam, width, self._start_pose(arm))
+        ctx.log(f"pick: {arm}: {outcome}")
+        return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 
     def _start_pose(self, arm: str) -> np.ndarray:
         return np.asarray(next(a.q0 for a in self.ctx.cfg.arms if a.name == arm), dtype=float)

@@ -63,7 +63,9 @@ def setup(monkeypatch):
 def test_the_best_fitting_checked_set_is_chosen_and_its_grasps_marked_tried(setup):
     setup.fits[(1, 1)] = CLEAR
     chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), setup.plan, {}, {})
-    assert {arm: _rank(c[0]) for arm, c in chosen.items()} == {"left": 1, "right": 1}
+    assert {arm: _rank(c[0]) for arm, c in chosen.grasps.items()} == {"left": 1, "right": 1}
+    assert chosen.fit == CLEAR  # what pick's turn seam-down asks (skills/pick/skill.py)
+    assert chosen.clears_pieces == {"left": True, "right": True}  # no piece poses known: every grasp clears
     assert setup.ctx.task.tried_grasps == {"left": [1], "right": [1]}
     assert "of 6 grasp sets checked, 1 reach an alignment pose with all clear" in setup.logged[-1]
 
@@ -78,4 +80,5 @@ def test_checks_stop_at_a_set_with_room_to_spare_and_beyond_the_budget_sets_coun
     setup.fits[(2, 2)] = CLEAR_WIDE  # not among the first two sets in order
     chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=2), list(ARMS), setup.plan, {}, {})
     assert len(setup.asked) == 2 and (2, 2) not in setup.asked
-    assert [_rank(chosen[arm][0]) for arm in ARMS] == [0, 0]  # the first in order: all checked ones MEET
+    assert [_rank(chosen.grasps[arm][0]) for arm in ARMS] == [0, 0]  # the first in order: all checked ones MEET
+    assert chosen.fit == MEETS
