@@ -202,7 +202,8 @@ class PickSkill(Skill):
         ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
         outcome = yield from turn_seam_down(ctx, p, arm, grasp, q_pre, q_grasp, q_hover, pose,
-                                            ctx.task.imaginary_points[grasp.part], seam, width, self._start_pose(arm))
+                                            ctx.task.imaginary_points[grasp.part], seam, width, self._start_pose(arm),
+                                            self._gap_problem)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 

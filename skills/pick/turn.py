@@ -9,7 +9,7 @@ seam-down offers the top-down grasps, from behind. A fracture face is also the f
 so a piece set down on it stays as it was put."""
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,9 +98,11 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
 
 def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp, q_pre: np.ndarray, q_grasp: np.ndarray,
                    q_hover: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W: np.ndarray,
-                   width: float, q_start: np.ndarray) -> Generator[None, None, str]:
+                   width: float, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None]
+                   ) -> Generator[None, None, str]:
     """Pick the piece with `grasp` (its joint goals as `choose_grasps` found them), turn it seam-down and set
-    it down (`placements`), let go and go back to `q_start`. Returns what happened, for the log and the
+    it down (`placements`), let go and go back to `q_start`. `gap_problem(arm, when)`: pick's grasp check
+    (what is wrong with the finger gap, None if it holds). Returns what happened, for the log and the
     attempt's reason."""
     part = grasp.part
     yield from move_grippers(ctx, {arm: (width, None)})
@@ -112,11 +114,11 @@ def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp, q_pre: np.
     X_hand = ctx.tcp_pose(arm)
     in_hand = inverse(X_hand) @ X_WP
     yield from close_grippers(ctx, {arm: p.grasp_force_n})
-    if ctx.state(arm).gripper_width < p.min_finger_gap_m:
+    if (why := gap_problem(arm, "closing")) is not None:
         ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
         yield from move_until_blocked(ctx, {arm: q_pre}, p.speed)
         yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
-        return "the fingers closed on nothing"
+        return why
     lifted = translated(X_hand, np.array([0.0, 0.0, p.turn_lift_m]))
     q_lift = solve_ik_within_limits(ctx, arm, lifted, q_grasp)
     if q_lift is not None:
