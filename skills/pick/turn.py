@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hw.panda import limits as panda
+from models.plan import GraspPose
 from skills.context import SkillContext
 from skills.geometry import inverse, translated, unit_or_zero
 from skills.hand import HAND_CORNERS
@@ -96,7 +97,7 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
     return sorted(out, key=lambda pl: (round(pl.seam_off_down_deg / 15), round(pl.drop_m, 2), pl.turn_deg))
 
 
-def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp, q_pre: np.ndarray, q_grasp: np.ndarray,
+def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp: GraspPose, q_pre: np.ndarray, q_grasp: np.ndarray,
                    q_hover: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W: np.ndarray,
                    width: float, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None]
                    ) -> Generator[None, None, str]:
