@@ -59,7 +59,8 @@ def test_a_piece_with_its_seam_sideways_is_set_down_seam_down_just_above_the_tab
         hand = HAND_CORNERS @ option.X_WG[:3, :3].T + option.X_WG[:3, 3]
         assert hand[:, 2].min() >= TABLE_Z + HAND_CLEARANCE_M - 1e-9
         assert option.X_WG[2, 2] <= MAX_HAND_UP
-    assert [round(o.seam_off_down_deg / 15) for o in options] == sorted(round(o.seam_off_down_deg / 15) for o in options)
+    ranks = [round(o.seam_off_down_deg / 15) for o in options]
+    assert ranks == sorted(ranks)  # the turns closest to seam-down first
 
 
 def test_a_top_down_grasp_cannot_turn_a_seam_up_piece_over():
