@@ -27,14 +27,13 @@ from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
+from skills.align.reach import MEETS
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, translated
-from skills.hand import pregrasp_width
-from skills.motion import (blocked, close_grippers, move_grippers, move_until, move_until_blocked,
-                           solve_ik_within_limits)
+from skills.motion import close_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
+from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
-from skills.align.reach import MEETS
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import PickParams
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
@@ -101,17 +100,9 @@ class PickSkill(Skill):
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
             f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
-        seen = ctx.task.plan_observation
-        widths = {arm: pregrasp_width((seen.parts[c[0].part].points - c[0].X_WG[:3, 3]) @ c[0].X_WG[:3, :3])
-                  for arm, c in chosen.items()}
-        yield from move_grippers(ctx, {arm: (widths[arm], None) for arm in active})
-        for via, name in ((3, "hover"), (1, "pre-grasp")):  # held back on the way (a hand on a piece): back off
-            why = yield from move_until(ctx, {arm: c[via] for arm, c in chosen.items()}, p.speed, [blocked(ctx, active)])
-            if why:
-                yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in active}, p.speed)
-                return Result.fail(f"on the way to the {name} pose: {why}")
-        if not (yield from move_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
-            ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
+        widths = opening_widths(ctx.task.plan_observation, chosen)
+        if why := (yield from approach(ctx, p, chosen, widths, {arm: self._start_pose(arm) for arm in active})):
+            return Result.fail(why)
         failures: dict[str, str | None] = {arm: None for arm in active}
         try:
             reached = observe_parts(ctx, [plan.grasps[arm].part for arm in active])
@@ -194,16 +185,15 @@ class PickSkill(Skill):
         again where the pieces lie now."""
         ctx, p = self.ctx, self.params
         arm, pose, seam = turn
-        grasp, q_pre, q_grasp, q_hover = choice.grasps[arm]
-        seen = ctx.task.plan_observation
-        width = pregrasp_width((seen.parts[grasp.part].points - grasp.X_WG[:3, 3]) @ grasp.X_WG[:3, :3])
+        chosen = {arm: choice.grasps[arm]}
+        grasp = chosen[arm][0]
+        widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
         ctx.log(f"pick: no grasp set lets the hands meet; {arm} turns {grasp.part!r} seam-down first (its seam "
                 f"faces {seam_off_down_deg(seam):.0f} deg from down)", "WARN")
         ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
-        outcome = yield from turn_seam_down(ctx, p, arm, grasp, q_pre, q_grasp, q_hover, pose,
-                                            ctx.task.imaginary_points[grasp.part], seam, width, self._start_pose(arm),
-                                            self._gap_problem)
+        outcome = yield from turn_seam_down(ctx, p, chosen, widths, pose, ctx.task.imaginary_points[grasp.part],
+                                            seam, self._start_pose(arm), self._gap_problem)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 

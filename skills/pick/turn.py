@@ -16,12 +16,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hw.panda import limits as panda
-from models.plan import GraspPose
+from models.plan import AssemblyPlan
 from skills.context import SkillContext
 from skills.geometry import inverse, translated, unit_or_zero
 from skills.hand import HAND_CORNERS
-from skills.motion import blocked, close_grippers, move_grippers, move_until, move_until_blocked, \
-    solve_ik_within_limits
+from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
+from skills.pick.approach import approach
+from skills.pick.grasp_choice import Choice
 from skills.pick.params import PickParams
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -30,7 +31,7 @@ HAND_CLEARANCE_M = 0.01  # the hand stays this far above the table where it lets
 MAX_HAND_UP = 0.3  # the approach may point up by at most this much (z of the unit approach) after the turn
 
 
-def seam_direction(plan, arms: tuple[str, ...], arm: str, X_WP: np.ndarray) -> np.ndarray:
+def seam_direction(plan: AssemblyPlan, arms: tuple[str, ...], arm: str, X_WP: np.ndarray) -> np.ndarray:
     """Where `arm`'s piece (at X_WP, its model frame) faces its seam, in the world: along the plan's
     disassembly direction d for the first arm's piece (the second piece lies at +d from it), against it
     for the second's."""
@@ -56,7 +57,7 @@ def _turns(seam_W: np.ndarray) -> list[np.ndarray]:
     """Rotation vectors of the turns that take `seam_W` to straight down: the shortest one after a turn
     about the seam itself by each of 12 angles (which way the piece faces about its seam is free)."""
     axis = np.cross(seam_W, DOWN)
-    angle = float(np.arccos(np.clip(seam_W @ DOWN, -1.0, 1.0)))
+    angle = np.radians(seam_off_down_deg(seam_W))
     if np.linalg.norm(axis) < 1e-6:
         axis = np.cross(seam_W, [1.0, 0.0, 0.0]) if angle > np.pi / 2 else np.zeros(3)
     shortest = Rotation.from_rotvec(unit_or_zero(axis) * angle)
@@ -97,21 +98,17 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
     return sorted(out, key=lambda pl: (round(pl.seam_off_down_deg / 15), round(pl.drop_m, 2), pl.turn_deg))
 
 
-def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp: GraspPose, q_pre: np.ndarray, q_grasp: np.ndarray,
-                   q_hover: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W: np.ndarray,
-                   width: float, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None]
-                   ) -> Generator[None, None, str]:
-    """Pick the piece with `grasp` (its joint goals as `choose_grasps` found them), turn it seam-down and set
-    it down (`placements`), let go and go back to `q_start`. `gap_problem(arm, when)`: pick's grasp check
-    (what is wrong with the finger gap, None if it holds). Returns what happened, for the log and the
-    attempt's reason."""
+def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
+                   points_P: np.ndarray, seam_W: np.ndarray, q_start: np.ndarray,
+                   gap_problem: Callable[[str, str], str | None]) -> Generator[None, None, str]:
+    """Pick the piece with the one arm's grasp in `chosen` (its joint goals as `choose_grasps` found them;
+    `widths`: the opening, skills/pick/approach.py), turn it seam-down and set it down (`placements`), let go
+    and go back to `q_start`. `gap_problem(arm, when)`: pick's grasp check (what is wrong with the finger
+    gap, None if it holds). Returns what happened, for the log and the attempt's reason."""
+    (arm, (grasp, q_pre, q_grasp, _)), = chosen.items()
     part = grasp.part
-    yield from move_grippers(ctx, {arm: (width, None)})
-    for q, name in ((q_hover, "hover"), (q_pre, "pre-grasp")):
-        if why := (yield from move_until(ctx, {arm: q}, p.speed, [blocked(ctx, [arm])])):
-            yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
-            return f"on the way to the {name} pose: {why}"
-    yield from move_until_blocked(ctx, {arm: q_grasp}, p.approach_speed)
+    if why := (yield from approach(ctx, p, chosen, widths, {arm: q_start})):
+        return why
     X_hand = ctx.tcp_pose(arm)
     in_hand = inverse(X_hand) @ X_WP
     yield from close_grippers(ctx, {arm: p.grasp_force_n})
@@ -151,4 +148,3 @@ def turn_seam_down(ctx: SkillContext, p: PickParams, arm: str, grasp: GraspPose,
         yield from move_until_blocked(ctx, {arm: q_back}, p.approach_speed)
     yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
     return outcome
-
