@@ -69,8 +69,17 @@ class FrankaBackend(Backend):
 
     # -- lifecycle -------------------------------------------------------------------------------------
     def start(self) -> None:
+        """Connect to the bridges (spawning the twin when `launch: twin`); a start that fails closes what it
+        opened (a Zenoh session left with its callbacks would keep the process from exiting)."""
         if self._closed:
             raise RuntimeError("FrankaBackend.start(): the backend was closed")
+        try:
+            self._connect()
+        except BaseException:
+            self.close()
+            raise
+
+    def _connect(self) -> None:
         franka = self.spec.franka
         self._session = zenoh.open(client_config([self.spec.endpoint(arm) for arm in self.arms]))
         for arm in self.arms:

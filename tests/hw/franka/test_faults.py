@@ -16,6 +16,7 @@ import zenoh
 
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import ArmReport
+from hw.franka.spec import BridgeSpec
 from runtime.episode import run_episode
 from tests.hw.franka.conftest import ROOT, franka_config
 from transport.zenoh_config import client_config
@@ -110,3 +111,19 @@ def test_a_killed_runtime_makes_the_bridge_hold(twin, tmp_path):
     settled = [r for t, r in after if t > killed + 0.3]
     assert settled and all(r.stale for r in settled)
     assert np.abs(settled[-1].q - settled[0].q).max() < 2e-3 and abs(settled[-1].dq[0]) < 0.01
+
+
+def test_a_start_that_fails_closes_its_session_and_the_process_exits(tmp_path):
+    """No bridge is running: start() fails naming the missing bridges, and closes the Zenoh session it
+    opened (one left with its callbacks keeps a process from exiting, which once hung CI)."""
+    cfg = franka_config(franka={"connect_timeout_s": 0.5})
+    spec = tmp_path / "spec.json"
+    spec.write_text(BridgeSpec.of(cfg).model_dump_json())
+    script = ("import sys\nfrom hw.franka.backend import FrankaBackend\nfrom hw.franka.spec import BridgeSpec\n"
+              f"robot = FrankaBackend(BridgeSpec.model_validate_json(open({str(spec)!r}).read()))\n"
+              "try:\n    robot.start()\nexcept Exception as error:\n    print('start failed:', error)\n"
+              "    assert robot._session.is_closed()\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "start failed:" in done.stdout and "bridge" in done.stdout, done.stdout
