@@ -1,7 +1,7 @@
 """`runtime collect`: a collection killed mid-way resumes without repeating or losing a seed and leaves
 valid records; the Ray path gives the same records as local processes for the same seeds; folders of
 one collection merge with each seed once; training on the collected set lowers the validation loss.
-Short episodes (8 s of sim time: the grasps happen, the assembly does not finish), recording off."""
+Short episodes (8 s of sim time, no turn: the grasps happen, the assembly does not finish), recording off."""
 from __future__ import annotations
 
 import json
@@ -25,7 +25,9 @@ from skills.task_state import TaskState
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "robot.yaml"
-SHORT = ["task.max_sim_time_s=8"]
+# No turn seam-down (skills/pick/turn.py): a turn takes ~10 s of sim time and its episode would end before the
+# grasp the record needs.
+SHORT = ["task.max_sim_time_s=8", "task.states.pick.params.max_turns=0"]
 EPISODES = 3
 
 
