@@ -68,6 +68,13 @@ def follow(robot: Backend, arm: str, goal: np.ndarray) -> tuple[np.ndarray, dict
         last = traj.q.copy()
     others[arm] = goal
     hold(robot, 0.3, others)
+    # Settle (a loaded machine can delay a few set points past their timeout) to within 0.01 rad: joint 7's
+    # stiffness of 50 N m/rad against franky-sim's static friction leaves ~5 mrad, as a real Panda would. Done
+    # here, before any assertion, so that an arm left lagging does not fault the next test's first set point.
+    for _ in range(10):
+        if np.abs(robot.read(arm).q - goal).max() < 1e-2:
+            break
+        hold(robot, 0.1, others)
     return np.array(gaps), others
 
 
@@ -102,13 +109,7 @@ def test_a_ruckig_trajectory_is_tracked_and_the_other_arm_does_not_move(backend)
     # bound is on the median gap: an arm that does not follow (it holds, or lags by a tenth of a second) fails it.
     median = float(np.median(gaps))
     assert median < 0.03, f"set point and measured position were {median:.3f} rad apart (median over the ticks)"
-    # Settles (a loaded machine can delay a few set points past their timeout) to within 0.01 rad: joint 7's
-    # stiffness of 50 N m/rad against franky-sim's static friction leaves ~5 mrad, as a real Panda would.
-    for _ in range(10):
-        if np.abs(backend.read("left").q - goal).max() < 1e-2:
-            break
-        hold(backend, 0.1, {"left": goal, "right": q_right})
-    assert np.abs(backend.read("left").q - goal).max() < 1e-2
+    assert np.abs(backend.read("left").q - goal).max() < 1e-2, "the arm did not settle at the goal"
     assert np.abs(backend.read("right").q - q_right).max() < 2e-3, "cross-talk: the right arm moved"
     assert not backend.health("left").stale
 
