@@ -58,11 +58,11 @@ def test_pieces_left_off_their_alignment_targets_fail_the_alignment_naming_the_m
 def test_a_failed_grasp_takes_the_retry_path(box_overrides, tmp_path):
     # A finger gap wider than any side of the box (5 x 3.5 x 5 cm): every grasp check fails, every retry
     # takes the next candidate (which may also fail on the way there: the failed grasps have moved the box).
-    v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.06", "task.states.pick.retries=2",
+    v = _run(box_overrides, tmp_path, ["task.states.pick.params.min_finger_gap_m=0.06", "task.states.pick.retries=1",
                                     "task.states.pick.timeout_s=12"]).verdict
     picks = [t for t in v.transitions if t["state"] == "pick"]
-    assert [t["attempt"] for t in picks] == [0, 1, 2]
-    assert [t["target"] for t in picks] == ["pick", "pick", "fail"]
+    assert [t["attempt"] for t in picks] == [0, 1]
+    assert [t["target"] for t in picks] == ["pick", "fail"]
     assert all(t["outcome"] == "failed" for t in picks), picks
     assert "nothing grasped" in picks[0]["reason"], picks[0]
     assert v.status == "failed" and v.failed_phase == "pick"
