@@ -27,10 +27,11 @@ STEPS     ?= 2000
 DEVICE    ?= cpu
 CKPT      ?= runs/checkpoint
 checkpoint: setup
-	$(BIN)/runtime build-pairs --out $(CKPT)/data/pairs.npz --instances 4
+	$(BIN)/runtime build-pairs --out $(CKPT)/data/pairs.npz --instances 8
 	$(BIN)/runtime collect robot.yaml --episodes $(COLLECT) --out $(CKPT)/data/episodes $(COLLECT_ARGS)
 	$(BIN)/runtime train disassembly --data $(CKPT)/data/pairs.npz --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
 	$(BIN)/runtime train affordance --data $(CKPT)/data/episodes --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
+	$(BIN)/runtime ship-checkpoint --from $(CKPT) --to models/weights
 
 emulators: setup   # the FCI emulators' own venvs (.cache/emulators/); the tests build them on first use too
 	$(BIN)/python -m tests.hw.franka.emulators

@@ -3,6 +3,7 @@ the manifest: format and version, architecture, model and training config, data 
 code version. Loading checks all of it against what the caller expects and says which differs."""
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -67,9 +68,18 @@ def read_manifest(directory: Path, kind: str, architecture: str) -> dict:
 
 
 def load_state(directory: Path, kind: str) -> dict:
+    """The .pt's contents; where the manifest records the file's SHA-256 (a shipped checkpoint,
+    models/ship.py), the file must have it."""
     path = Path(directory) / f"{kind}.pt"
     if not path.exists():
         raise CheckpointError(f"{path}: weights missing beside the manifest")
+    manifest_path = path.with_suffix(".json")
+    expected = json.loads(manifest_path.read_text()).get("weights_sha256") if manifest_path.exists() else None
+    if expected is not None:
+        found = hashlib.sha256(path.read_bytes()).hexdigest()
+        if found != expected:
+            raise CheckpointError(f"{path}: SHA-256 {found[:12]}.. does not match {manifest_path}:weights_sha256 "
+                                  f"{expected[:12]}.. (the weights and their manifest are from different runs)")
     return torch.load(path, map_location="cpu", weights_only=False)
 
 

@@ -1,10 +1,12 @@
 """`runtime train disassembly|affordance` and `runtime build-pairs`: `add_subcommands(subparsers)`
 registers them; `python -m models.cli ...` runs them standalone.
 
-  build-pairs --out FILE [--categories Mug,Bowl] [--instances N] [--points P] [--dirs K]
+  build-pairs --out FILE [--split train|novel_instances|novel_categories] [--categories Mug,Bowl]
+              [--instances N] [--points P] [--dirs K]
   train disassembly --data DIR|FILE [--out DIR] [--steps N] [--seed S] [--resume]
   train affordance --data EPISODE_DIR [--out DIR] [--steps N] [--seed S] [--resume]
   make-synthetic-episodes --out DIR [--n N]    (SYNTHETIC records, for smoke runs)
+  ship-checkpoint --from DIR [--to models/weights]   (the weights `policy: learned` loads by default)
 
 `train disassembly` trains the shape model (disassembly + transformation predictors, trained
 together as in the paper) on a pair set: a .npz written by build-pairs, or a directory holding
@@ -47,15 +49,21 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _build_pairs(args: argparse.Namespace) -> int:
-    from objects import TRAIN_CATEGORIES, ObjectSpec
+    from objects import NOVEL_CATEGORIES, TRAIN_CATEGORIES, ObjectSpec
+    from objects.split import instances_in_split
 
     from models.data.pairs import build_pairs_from_objects
 
-    cats = args.categories.split(",") if args.categories else list(TRAIN_CATEGORIES)
-    specs = [ObjectSpec(category=c, instance=i, seed=0) for c in cats for i in range(args.instances)]
+    default = NOVEL_CATEGORIES if args.split == "novel_categories" else TRAIN_CATEGORIES
+    cats = args.categories.split(",") if args.categories else list(default)
+    specs = [ObjectSpec(category=c, instance=i, seed=0)
+             for c in cats for i in instances_in_split(c, args.split, args.instances)]
+    if not specs:
+        raise SystemExit(f"build-pairs: no instance of {', '.join(cats)} is in split {args.split!r}")
     pairs = build_pairs_from_objects(specs, points_per_piece=args.points, n_dirs=args.dirs)
     pairs.save(Path(args.out))
-    print(json.dumps({"pairs": len(pairs), "out": args.out, "feasible_fraction": float(pairs.feasible.mean())}))
+    print(json.dumps({"pairs": len(pairs), "split": args.split, "out": args.out,
+                      "feasible_fraction": float(pairs.feasible.mean())}))
     return 0
 
 
@@ -69,6 +77,16 @@ def _synthetic_episodes(args: argparse.Namespace) -> int:
     for i in range(args.n):
         store.append(synthetic_episode(rng, pairs, i % len(pairs)))
     print(json.dumps({"episodes": len(store), "out": args.out}))
+    return 0
+
+
+def _ship(args: argparse.Namespace) -> int:
+    from models.ship import ship_checkpoints
+
+    manifests = ship_checkpoints(Path(args.src), Path(args.to))
+    print(json.dumps({"to": args.to, **{kind: {"step": m.get("step"), "metrics": m.get("metrics"),
+                                               "weights_sha256": m["weights_sha256"]}
+                                        for kind, m in manifests.items()}}))
     return 0
 
 
@@ -88,8 +106,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     train.set_defaults(func=_train)
     build = subparsers.add_parser("build-pairs", help="disassembly training pairs from the objects package")
     build.add_argument("--out", required=True)
+    build.add_argument("--split", default="train", choices=["train", "novel_instances", "novel_categories"],
+                       help="which side of the object split the instances come from (train for training)")
     build.add_argument("--categories", default="")
-    build.add_argument("--instances", type=int, default=4)
+    build.add_argument("--instances", type=int, default=4, help="instances per category, the split's first N")
     build.add_argument("--points", type=int, default=2048)
     build.add_argument("--dirs", type=int, default=500)
     build.set_defaults(func=_build_pairs)
@@ -98,6 +118,12 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     syn.add_argument("--n", type=int, default=64)
     syn.add_argument("--seed", type=int, default=0)
     syn.set_defaults(func=_synthetic_episodes)
+    from models.ship import SHIPPED
+
+    ship = subparsers.add_parser("ship-checkpoint", help="a training folder's weights into the shipped checkpoint")
+    ship.add_argument("--from", dest="src", required=True, help="the folder `train disassembly|affordance` wrote")
+    ship.add_argument("--to", default=str(SHIPPED), help="default: models/weights, what `policy: learned` loads")
+    ship.set_defaults(func=_ship)
 
 
 def main(argv: list[str] | None = None) -> int:

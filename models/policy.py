@@ -23,6 +23,7 @@ from models.plan import AssemblyPlan, GraspPose
 from models.planner import Policy, PlanningError
 from models.predictors.affordance import AffordanceConfig, BiAffordance
 from models.predictors.shape_model import ShapeModel, ShapeModelConfig
+from models.ship import SHIPPED
 from perception.observation import Observation
 
 
@@ -58,9 +59,13 @@ class LearnedPolicyParams(BaseModel):
     """`services.affordance.params` (or a skill's) for `policy: learned`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    checkpoints: Path  # the folder holding shape_model.pt/.json and affordance.pt/.json
+    # the folder holding shape_model.pt/.json and affordance.pt/.json; default: the shipped checkpoint
+    checkpoints: Path = SHIPPED
     threads: int | None = Field(1, ge=1, le=64)  # torch CPU threads (1 stays fast when the cores are shared)
     device: str = "cpu"
+    # grasps per arm in the plan: the network's choice, then its critic's next best (the runtime skips
+    # those it cannot reach or that meet something, and retries a failed grasp with the next)
+    candidates: int = Field(12, ge=1, le=100)
 
 
 class LearnedPolicy(Policy):
@@ -68,20 +73,22 @@ class LearnedPolicy(Policy):
     Params = LearnedPolicyParams
 
     def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None,
-                 device: str = "cpu"):
+                 device: str = "cpu", candidates: int = 12):
         self.device = torch.device(device)
         self.shape_model = shape_model.eval().to(self.device)
         self.affordance = affordance.eval().to(self.device)
         self.threads = threads
+        self.candidates = candidates
 
     @classmethod
-    def from_checkpoints(cls, directory: Path | str, threads: int | None = None, device: str = "cpu") -> "LearnedPolicy":
+    def from_checkpoints(cls, directory: Path | str, threads: int | None = None, device: str = "cpu",
+                         candidates: int = 12) -> "LearnedPolicy":
         directory = Path(directory)
-        return cls(load_shape_model(directory), load_affordance(directory), threads, device)
+        return cls(load_shape_model(directory), load_affordance(directory), threads, device, candidates)
 
     @classmethod
     def from_params(cls, params: LearnedPolicyParams) -> "LearnedPolicy":
-        return cls.from_checkpoints(params.checkpoints, params.threads, params.device)
+        return cls.from_checkpoints(params.checkpoints, params.threads, params.device, params.candidates)
 
     @torch.no_grad()
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
@@ -130,21 +137,26 @@ class LearnedPolicy(Policy):
         ctx = self.affordance.encode(scene, flags, target, flags, v_world.unsqueeze(0),
                                      scene_hierarchy=scene_h_af, target_hierarchy=target_h)
         try:
-            a1, a2 = self.affordance.propose(ctx, flags, g)
+            ranked = self.affordance.propose_ranked(ctx, flags, g, self.candidates)
         except ValueError as e:
             raise PlanningError(str(e)) from e
-        grasps, maps = {}, {}
-        for arm, name, action, offset in ((arms[0], names[0], a1, 0), (arms[1], names[1], a2, half)):
-            X = np.eye(4)
-            X[:3, :3] = gripper_rotation(action.orientation).double().cpu().numpy()
-            contact = scene[0, action.index].double().cpu().numpy()
-            X[:3, 3] = contact
-            grasps[arm] = GraspPose(part=name, X_WG=X, contact_point=contact, score=action.critic)
+        candidates, maps = {}, {}
+        for arm, name, actions, offset in ((arms[0], names[0], ranked[0], 0), (arms[1], names[1], ranked[1], half)):
+            candidates[arm] = [self._grasp(name, scene[0], a) for a in actions]
             maps[name] = self._map_to_cloud(obs.parts[name].points, scene[0, offset:offset + half].cpu(),
-                                            action.affordance[offset:offset + half].cpu())
-        return AssemblyPlan(grasps=grasps, disassembly_dir=v_world.double().cpu().numpy(),
-                            alignment=M.double().cpu().numpy(),
-                            affordance=maps, source=self.name)
+                                            actions[0].affordance[offset:offset + half].cpu())
+        return AssemblyPlan(grasps={arm: c[0] for arm, c in candidates.items()},
+                            disassembly_dir=v_world.double().cpu().numpy(), alignment=M.double().cpu().numpy(),
+                            affordance=maps, candidates=candidates, source=self.name)
+
+    @staticmethod
+    def _grasp(part: str, scene: torch.Tensor, action) -> GraspPose:
+        """The TCP at the contact point, oriented by the actor's (approach, x axis)."""
+        X = np.eye(4)
+        X[:3, :3] = gripper_rotation(action.orientation).double().cpu().numpy()
+        contact = scene[action.index].double().cpu().numpy()
+        X[:3, 3] = contact
+        return GraspPose(part=part, X_WG=X, contact_point=contact, score=action.critic)
 
     @staticmethod
     def _map_to_cloud(points: np.ndarray, sampled: torch.Tensor, scores: torch.Tensor) -> np.ndarray:

@@ -72,6 +72,9 @@ class Trainer:
                 raise ValueError(f"{out / (self.kind + '.json')}: trained on data {manifest['data']['hash']}, "
                                  f"resuming with {self.data['hash']}")
             state = load_state(out, self.kind)
+            if "optimizer" not in state:
+                raise ValueError(f"{out / (self.kind + '.pt')}: weights only (a shipped checkpoint); "
+                                 "resume from the training folder it was shipped from")
             load_weights(self.model, state["model"], str(out / f"{self.kind}.pt"))
             self.model.to(device)
             opt.load_state_dict(state["optimizer"])

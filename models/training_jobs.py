@@ -46,6 +46,7 @@ def evaluate_shape_model(model: ShapeModel, pairs: PairSet, settings: SceneSetti
         rot.append(torch.rad2deg(geodesic_angle(pred.transformation.R, batch.R_gt)))
         trans.append((pred.transformation.t - batch.t_gt).norm(dim=-1))
     return {"feasible_fraction": float(np.mean(feasible)), "axis_err_deg": float(torch.cat(axis).mean()),
+            "axis_err_deg_median": float(torch.cat(axis).median()),
             "rot_err_deg": float(torch.cat(rot).mean()),
             "trans_err_m": float(torch.cat(trans).mean())}
 

@@ -121,11 +121,11 @@ POLICIES = Registry("policy", Policy, {
 SKILLS: dict[str, dict[str, str]] = {  # skill -> implementation -> "module:Class"
     "move": {"default": "skills.move:MoveSkill"},
     "pick": {"heuristic": "skills.pick:HeuristicPick", "oracle": "skills.pick:OraclePick",
-             "service": "skills.pick:ServicePick"},
+             "service": "skills.pick:ServicePick", "learned": "skills.pick:LearnedPick"},
     "align": {"heuristic": "skills.align:HeuristicAlign", "oracle": "skills.align:OracleAlign",
-              "service": "skills.align:ServiceAlign"},
+              "service": "skills.align:ServiceAlign", "learned": "skills.align:LearnedAlign"},
     "assemble": {"heuristic": "skills.assemble:HeuristicAssemble", "oracle": "skills.assemble:OracleAssemble",
-                 "service": "skills.assemble:ServiceAssemble"},
+                 "service": "skills.assemble:ServiceAssemble", "learned": "skills.assemble:LearnedAssemble"},
     "cap_close": {"heuristic": "skills.cap_close:HeuristicCapClose", "oracle": "skills.cap_close:OracleCapClose"},
 }
 

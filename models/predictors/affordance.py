@@ -231,10 +231,11 @@ class BiAffordance(nn.Module):
                 "affordance1": aff1, "affordance2": aff2, "total": total}
 
     # ---- inference ------------------------------------------------------------------------------
-    def _sample_action(self, which: int, ctx: Context, part_mask: torch.Tensor, g1: torch.Tensor | None,
-                       generator: torch.Generator) -> GripperAction:
+    def _sample_actions(self, which: int, ctx: Context, part_mask: torch.Tensor, g1: torch.Tensor | None,
+                        generator: torch.Generator, count: int = 1) -> list[GripperAction]:
         """Batch of one. Draw points from the top fraction of the affordance map, actor samples at
-        each, and one action from the top fraction of their critic scores."""
+        each, and one action from the top fraction of their critic scores (the reference's choice);
+        then, up to `count` in all, the other best actions by critic score."""
         c = self.config
         candidates = torch.nonzero(part_mask[0]).squeeze(-1)
         if candidates.numel() == 0:
@@ -253,17 +254,28 @@ class BiAffordance(nn.Module):
         r = actor.decode(cond, z.to(cond.device))
         critic = self.critic(which, cond, r)
         n_best = max(1, int(round(c.top_fraction * critic.numel())))
-        best = critic.topk(n_best).indices
-        choice = best[torch.randint(n_best, (1,), generator=generator, device=generator.device).to(best.device)].squeeze(0)
+        best = critic.topk(max(n_best, min(count, critic.numel()))).indices  # by score, descending
+        choice = int(best[torch.randint(n_best, (1,), generator=generator, device=generator.device)])
+        order = [choice] + [int(i) for i in best if int(i) != choice][:max(0, count - 1)]
         full = torch.zeros(part_mask.shape[1], dtype=scores.dtype, device=scores.device)
         full[candidates] = scores
-        return GripperAction(points.repeat_interleave(c.infer_samples)[choice], r[choice], float(critic[choice]), full)
+        index = points.repeat_interleave(c.infer_samples)
+        return [GripperAction(index[i], r[i], float(critic[i]), full) for i in order]
 
     @torch.no_grad()
     def propose(self, ctx: Context, scene_flags: torch.Tensor, generator: torch.Generator
                 ) -> tuple[GripperAction, GripperAction]:
         """The first gripper's action on part 1, then the second's on part 2 conditioned on it."""
-        a1 = self._sample_action(1, ctx, scene_flags[..., 0] > 0.5, None, generator)
-        g1 = self.g1_feature(ctx, a1.index.view(1), a1.orientation.unsqueeze(0))
-        a2 = self._sample_action(2, ctx, scene_flags[..., 1] > 0.5, g1, generator)
+        first, second = self.propose_ranked(ctx, scene_flags, generator, 1)
+        return first[0], second[0]
+
+    @torch.no_grad()
+    def propose_ranked(self, ctx: Context, scene_flags: torch.Tensor, generator: torch.Generator, count: int
+                       ) -> tuple[list[GripperAction], list[GripperAction]]:
+        """Up to `count` actions per gripper, `propose`'s first and then the critic's next best (the
+        second gripper's all conditioned on the first gripper's first action): for a runtime that
+        checks reach and clearance before it executes a grasp."""
+        a1 = self._sample_actions(1, ctx, scene_flags[..., 0] > 0.5, None, generator, count)
+        g1 = self.g1_feature(ctx, a1[0].index.view(1), a1[0].orientation.unsqueeze(0))
+        a2 = self._sample_actions(2, ctx, scene_flags[..., 1] > 0.5, g1, generator, count)
         return a1, a2

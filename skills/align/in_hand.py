@@ -74,6 +74,12 @@ class ServiceAlign(HeuristicAlign):
     impl = "service"
 
 
+class LearnedAlign(HeuristicAlign):
+    """The same measurement and eq. 2; the plan (M, direction) came from the learned policy at pick."""
+
+    impl = "learned"
+
+
 class OracleAlign(AlignSkill):
     impl = "oracle"
     uses_truth = True

@@ -126,6 +126,12 @@ class ServiceAssemble(AssembleSkill):
     impl = "service"
 
 
+class LearnedAssemble(AssembleSkill):
+    """The push along the learned plan's disassembly direction (made at pick)."""
+
+    impl = "learned"
+
+
 class OracleAssemble(AssembleSkill):
     impl = "oracle"
     uses_truth = True

@@ -314,6 +314,17 @@ class ServicePick(HeuristicPick):
         return self.ctx.policy("service")
 
 
+class LearnedPick(HeuristicPick):
+    """The paper's learned policy in this process: the shape model and BiAffordance of
+    `services.affordance.params.checkpoints` where `services.affordance.policy` is `learned`, else the
+    checkpoint shipped in models/weights/."""
+
+    impl = "learned"
+
+    def planner(self) -> Policy:
+        return self.ctx.policy("learned")
+
+
 class OraclePick(PickSkill):
     impl = "oracle"
     uses_truth = True

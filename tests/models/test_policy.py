@@ -11,7 +11,9 @@ from models.policy import LearnedPolicy
 from models.presets import tiny_affordance_config, tiny_shape_config
 from models.train import TrainConfig
 from models.training_jobs import affordance_trainer, shape_trainer
-from perception.observation import Observation, PartCloud
+from perception.observation import Observation
+from tests.models.learned_helpers import observation as _observation
+from tests.models.learned_helpers import plan_behind_the_service
 
 CONFIG = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
 
@@ -29,15 +31,6 @@ def checkpoints(tmp_path_factory):
     affordance_trainer(store, out, CONFIG, tiny_affordance_config(),
                        AffordanceDataSettings(scene_points=256, target_points=256)).run(progress=False)
     return out
-
-
-def _observation() -> Observation:
-    pairs = synthetic_cut_box_pairs(1, seed=3)
-    p, n = pairs.points[0].astype(np.float64), pairs.normals[0].astype(np.float64)
-    parts = {"shard_a": PartCloud(p[0][:700] + [0.5, -0.2, 0.05], n[0][:700]),
-             "shard_b": PartCloud(p[1][:500] + [0.5, 0.2, 0.05], n[1][:500])}
-    return Observation(parts=parts, scene=np.concatenate([c.points for c in parts.values()]), time=0.0,
-                       imaginary={"shard_a": p[0], "shard_b": p[1]})
 
 
 def test_plan_is_a_valid_assembly_plan(checkpoints):
@@ -62,6 +55,11 @@ def test_plan_is_a_valid_assembly_plan(checkpoints):
     for name, part in obs.parts.items():
         scores = plan.affordance[name]
         assert scores.shape == (len(part.points),) and scores.min() >= 0 and scores.max() <= 1
+    for arm, ranked in plan.candidates.items():  # the network's choice first, then its critic's next best
+        assert ranked[0] is plan.grasps[arm] and 1 < len(ranked) <= 12
+        assert all(g.part == plan.grasps[arm].part for g in ranked)
+        rest = [g.score for g in ranked[1:]]
+        assert rest == sorted(rest, reverse=True)
     again = policy.plan(obs, ("left", "right"), np.random.default_rng(0))
     np.testing.assert_array_equal(again.grasps["right"].X_WG, plan.grasps["right"].X_WG)
 
@@ -108,59 +106,14 @@ def test_wrong_architecture_or_version_is_a_clear_error(checkpoints, tmp_path):
 def test_learned_policy_by_name_in_process_and_behind_the_inference_service(checkpoints, tmp_path):
     """`policy: learned` with `params.checkpoints` loads the same plans in-process and from a real
     `runtime serve affordance` process over Zenoh on loopback."""
-    import os
-    import socket
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    import yaml
-    import zenoh
-
-    from models.service import ServicePolicy
     from runtime.registry import ResolveError, make_policy
-    from runtime.services.config import ServicesConfig
-    from transport.keys import Keys
-    from transport.liveliness import ServiceMonitor
-    from transport.rpc import Client
-    from transport.zenoh_config import client_config
 
     obs = _observation()
     local = make_policy("learned", {"checkpoints": str(checkpoints), "threads": 1})
     expected = local.plan(obs, ("left", "right"), np.random.default_rng(5))
     with pytest.raises(ResolveError, match="checkpoint"):
         make_policy("learned", {"checkpoints": str(checkpoints), "checkpoint": 1})
-
-    def port() -> int:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            return s.getsockname()[1]
-
-    section = {"launch": "external", "prefix": f"learned{os.getpid()}",
-               "perception": {"endpoint": f"tcp/127.0.0.1:{port()}"},
-               "affordance": {"endpoint": f"tcp/127.0.0.1:{port()}", "policy": "learned",
-                              "params": {"checkpoints": str(checkpoints), "threads": 1}}}
-    config_path = tmp_path / "robot.yaml"
-    config_path.write_text(yaml.safe_dump({"services": section}))
-    config = ServicesConfig.model_validate(section)
-    root = Path(__file__).resolve().parents[2]
-    proc = subprocess.Popen([sys.executable, "-m", "runtime.services.serve", "affordance", str(config_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=root,
-                            env=dict(os.environ, PYTHONPATH=str(root)))
-    try:
-        line = proc.stdout.readline().decode()
-        assert "ready" in line, line + proc.stdout.read().decode()[-2000:]
-        with zenoh.open(client_config(config.endpoints(("affordance",)))) as session:
-            keys = Keys(config.prefix)
-            monitor = ServiceMonitor(session, keys, ("affordance",))
-            assert monitor.wait_alive(10.0, ("affordance",)) == []
-            remote = ServicePolicy(Client(session), keys, timeout_s=30.0)
-            got = remote.plan(obs, ("left", "right"), np.random.default_rng(5))
-            monitor.close()
-    finally:
-        proc.terminate()
-        proc.wait(10)
-        proc.stdout.close()
+    got = plan_behind_the_service(tmp_path, {"checkpoints": str(checkpoints), "threads": 1}, obs, 5)
     assert got.source == "learned"
     assert {a: g.part for a, g in got.grasps.items()} == {a: g.part for a, g in expected.grasps.items()}
     assert np.linalg.norm(got.disassembly_dir) == pytest.approx(1.0)

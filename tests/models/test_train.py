@@ -37,7 +37,8 @@ def test_manifest_curves_and_recording(tmp_path):
     assert manifest["architecture"] == "biassemble.shape_model"
     assert manifest["config"]["disassembly"]["points_per_part"] == 128
     assert manifest["data"]["hash"] and manifest["code_version"]
-    assert set(manifest["metrics"]) == {"feasible_fraction", "axis_err_deg", "rot_err_deg", "trans_err_m"}
+    assert set(manifest["metrics"]) == {"feasible_fraction", "axis_err_deg", "axis_err_deg_median", "rot_err_deg",
+                                        "trans_err_m"}
     assert manifest["step"] == 4 and len(result["history"]) == 4
     assert (tmp_path / "shape_model_losses.png").stat().st_size > 1000
     chunks = rr.chunk.RrdReader(str(tmp_path / "shape_model_losses.rrd")).stream().to_chunks()

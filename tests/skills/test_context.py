@@ -7,11 +7,11 @@ from pathlib import Path
 import pytest
 
 from runtime.config import ConfigError, load_config
-from skills.align import HeuristicAlign, OracleAlign, ServiceAlign
-from skills.assemble import HeuristicAssemble, OracleAssemble, ServiceAssemble
+from skills.align import HeuristicAlign, LearnedAlign, OracleAlign, ServiceAlign
+from skills.assemble import HeuristicAssemble, LearnedAssemble, OracleAssemble, ServiceAssemble
 from skills.cap_close import HeuristicCapClose, OracleCapClose
 from skills.move import MoveSkill
-from skills.pick import HeuristicPick, OraclePick, ServicePick
+from skills.pick import HeuristicPick, LearnedPick, OraclePick, ServicePick
 from tests.skills.fake_robot import FakeController, fake_context
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,8 +20,9 @@ FRANKA = ["backend.kind=franka", "backend.franka={hosts: {left: 172.16.0.2, righ
 
 def test_only_the_oracles_declare_they_use_the_truth():
     assert all(cls.uses_truth for cls in (OraclePick, OracleAlign, OracleAssemble, OracleCapClose))
-    assert not any(cls.uses_truth for cls in (HeuristicPick, ServicePick, HeuristicAlign, ServiceAlign,
-                                              HeuristicAssemble, ServiceAssemble, HeuristicCapClose, MoveSkill))
+    assert not any(cls.uses_truth for cls in (HeuristicPick, ServicePick, LearnedPick, HeuristicAlign, ServiceAlign,
+                                              LearnedAlign, HeuristicAssemble, ServiceAssemble, LearnedAssemble,
+                                              HeuristicCapClose, MoveSkill))
 
 
 def test_a_skill_gets_the_truth_only_if_it_declares_it():

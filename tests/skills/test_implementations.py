@@ -8,9 +8,9 @@ import pytest
 
 from runtime.config import ConfigError, load_config
 from runtime.registry import ResolveError, resolve_skill
-from skills.align import HeuristicAlign, OracleAlign
-from skills.assemble import OracleAssemble
-from skills.pick import HeuristicPick, OraclePick, ServicePick
+from skills.align import HeuristicAlign, LearnedAlign, OracleAlign
+from skills.assemble import LearnedAssemble, OracleAssemble
+from skills.pick import HeuristicPick, LearnedPick, OraclePick, ServicePick
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,6 +21,8 @@ def test_swapping_the_implementation_changes_the_class():
     assert resolve_skill("pick", "service") is ServicePick
     assert resolve_skill("align", "oracle") is OracleAlign and resolve_skill("align", "heuristic") is HeuristicAlign
     assert resolve_skill("assemble", "oracle") is OracleAssemble
+    assert (resolve_skill("pick", "learned"), resolve_skill("align", "learned"),
+            resolve_skill("assemble", "learned")) == (LearnedPick, LearnedAlign, LearnedAssemble)
 
 
 def test_config_picks_the_named_implementation():
