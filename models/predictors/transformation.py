@@ -43,6 +43,10 @@ class TransformationConfig:
     rot_weight: float = 10.0
     trans_weight: float = 1.0
     side_weight: float = 1.0
+    # the parts' observed centroid offsets enter the condition in this unit: in metres (+-0.18 m on the
+    # table) they were too small beside the other features, and the side head stayed near chance
+    # (BCE 0.65 after 500 steps)
+    offset_scale_m: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ class TransformationPredictor(nn.Module):
         that slowly."""
         proj = (direction.unsqueeze(1) @ feats.equivariant).squeeze(1)
         w = scene_flags / scene_flags.sum(1, keepdim=True).clamp_min(1.0)  # (B, N, 2)
-        offsets = (w.transpose(1, 2) @ scene.xyz).flatten(1)  # (B, 6), scene.xyz is centred
+        offsets = (w.transpose(1, 2) @ scene.xyz).flatten(1) / self.config.offset_scale_m  # scene.xyz is centred
         return torch.cat([feats.invariant, self.scene.global_feature(scene, scene_flags), offsets,
                           self.dir_embed(proj)], -1)
 
