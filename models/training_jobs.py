@@ -108,14 +108,17 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
 
 def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
                        model_config: AffordanceConfig = AffordanceConfig(),
-                       data: AffordanceDataSettings = AffordanceDataSettings(), val_fraction: float = 0.2) -> Trainer:
+                       data: AffordanceDataSettings = AffordanceDataSettings(), val_fraction: float = 0.2,
+                       train_limit: int | None = None) -> Trainer:
+    """`train_limit`: train on only the first that many of the training episodes, validate on the same
+    held-out ones (a learning curve, benchmarks/affordance_curve.py)."""
     records = list(store.records())
     if not records:
         raise ValueError(f"{store.root}: no episodes to train on")
     order = np.random.default_rng(config.seed).permutation(len(records))
     n_val = min(max(1, int(round(val_fraction * len(records)))), len(records) - 1) if len(records) > 1 else 0
     val = [records[i] for i in order[:n_val]]
-    train = [records[i] for i in order[n_val:]]
+    train = [records[i] for i in order[n_val:]][:train_limit]
     torch.manual_seed(config.seed)
     model = BiAffordance(model_config)
 

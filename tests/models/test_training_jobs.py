@@ -22,3 +22,28 @@ def test_trained_disassembly_predictor_beats_random_directions(tmp_path):
     random_baseline = float(held_out.feasible.mean())  # uniform directions: the feasible fraction
     print({"learned": learned, "random": random_baseline})
     assert learned > random_baseline + 0.15, (learned, random_baseline)
+
+
+def test_a_learning_curve_point_trains_on_fewer_episodes_and_validates_on_the_same_ones(tmp_path):
+    from dataclasses import replace
+
+    import numpy as np
+
+    from models.data.affordance_data import AffordanceDataSettings
+    from models.data.episodes import EpisodeStore
+    from models.data.synthetic import synthetic_cut_box_pairs, synthetic_episode
+    from models.presets import tiny_affordance_config
+    from models.training_jobs import affordance_trainer
+
+    pairs = synthetic_cut_box_pairs(4)
+    store = EpisodeStore(tmp_path / "episodes")
+    rng = np.random.default_rng(0)
+    for i in range(10):
+        record = synthetic_episode(rng, pairs, i % 4)
+        store.append(replace(record, meta={**record.meta, "seed": i}))
+    config = TrainConfig(steps=1, batch_size=2, val_every=1, checkpoint_every=1, threads=1)
+    settings = AffordanceDataSettings(scene_points=256, target_points=256)
+    full = affordance_trainer(store, tmp_path / "a", config, tiny_affordance_config(), settings)
+    part = affordance_trainer(store, tmp_path / "b", config, tiny_affordance_config(), settings, train_limit=3)
+    assert (full.data["train"], part.data["train"]) == (8, 3)
+    assert part.data["val_seeds"] == full.data["val_seeds"] and len(full.data["val_seeds"]) == 2
