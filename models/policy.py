@@ -10,6 +10,7 @@ and farthest-point sampling and ball queries depend on distances only."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import torch
@@ -55,6 +56,27 @@ def _flags(n1: int, n2: int) -> torch.Tensor:
     return f
 
 
+class Ablation(BaseModel):
+    """The paper's ablations (Table 1, appendix): what the learned policy does without one of its parts."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    affordance: bool = True  # False: contact points drawn from the whole visible part, not the affordance map
+    disassembly: Literal["learned", "centroids"] = "learned"  # centroids: from part 1's centre to part 2's in S
+    shape_noise_m: float = Field(0.0, ge=0.0, le=0.05)  # imperfect imaginary shape: noise on each point (std)
+    shape_missing: float = Field(0.0, ge=0.0, lt=0.9)  # ... and this fraction cut away, around a random point
+
+
+def imperfect(points: np.ndarray, ablation: Ablation, rng: np.random.Generator) -> np.ndarray:
+    """An imaginary part as a shape-completion network might give it: Gaussian noise on every point and a
+    missing region (the points nearest a random one of them)."""
+    p = np.asarray(points, dtype=np.float64)
+    if ablation.shape_missing > 0:
+        centre = p[rng.integers(len(p))]
+        keep = np.argsort(np.linalg.norm(p - centre, axis=1))[int(ablation.shape_missing * len(p)):]
+        p = p[np.sort(keep)]
+    return p + rng.normal(0.0, ablation.shape_noise_m, p.shape) if ablation.shape_noise_m > 0 else p
+
+
 class LearnedPolicyParams(BaseModel):
     """`services.affordance.params` (or a skill's) for `policy: learned`."""
 
@@ -66,6 +88,7 @@ class LearnedPolicyParams(BaseModel):
     # grasps per arm in the plan: the network's choice, then its critic's next best (the runtime skips
     # those it cannot reach or that meet something, and retries a failed grasp with the next)
     candidates: int = Field(12, ge=1, le=100)
+    ablation: Ablation = Ablation()
 
 
 class LearnedPolicy(Policy):
@@ -73,22 +96,24 @@ class LearnedPolicy(Policy):
     Params = LearnedPolicyParams
 
     def __init__(self, shape_model: ShapeModel, affordance: BiAffordance, threads: int | None = None,
-                 device: str = "cpu", candidates: int = 12):
+                 device: str = "cpu", candidates: int = 12, ablation: Ablation = Ablation()):
         self.device = torch.device(device)
         self.shape_model = shape_model.eval().to(self.device)
         self.affordance = affordance.eval().to(self.device)
         self.threads = threads
         self.candidates = candidates
+        self.ablation = ablation
 
     @classmethod
     def from_checkpoints(cls, directory: Path | str, threads: int | None = None, device: str = "cpu",
-                         candidates: int = 12) -> "LearnedPolicy":
+                         candidates: int = 12, ablation: Ablation = Ablation()) -> "LearnedPolicy":
         directory = Path(directory)
-        return cls(load_shape_model(directory), load_affordance(directory), threads, device, candidates)
+        return cls(load_shape_model(directory), load_affordance(directory), threads, device, candidates, ablation)
 
     @classmethod
     def from_params(cls, params: LearnedPolicyParams) -> "LearnedPolicy":
-        return cls.from_checkpoints(params.checkpoints, params.threads, params.device, params.candidates)
+        return cls.from_checkpoints(params.checkpoints, params.threads, params.device, params.candidates,
+                                    params.ablation)
 
     @torch.no_grad()
     def plan(self, obs: Observation, arms: tuple[str, str], rng: np.random.Generator) -> AssemblyPlan:
@@ -104,15 +129,20 @@ class LearnedPolicy(Policy):
         if empty:
             raise PlanningError(f"LearnedPolicy: empty observed cloud for part(s) {empty}")
         g = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        ab = self.ablation
+        imaginary = {n: obs.imaginary[n] for n in names}
+        if ab.shape_noise_m > 0 or ab.shape_missing > 0:
+            noise = np.random.default_rng(int(torch.randint(2**62, (1,), generator=g)))
+            imaginary = {n: imperfect(imaginary[n], ab, noise) for n in names}
         sm, af = self.shape_model.config, self.affordance.config
         n_img = sm.disassembly.points_per_part
         half = sm.scene_points // 2
         dev = self.device
-        part1 = _resample(obs.imaginary[names[0]], n_img, g).unsqueeze(0).to(dev)
-        part2 = _resample(obs.imaginary[names[1]], n_img, g).unsqueeze(0).to(dev)
+        part1 = _resample(imaginary[names[0]], n_img, g).unsqueeze(0).to(dev)
+        part2 = _resample(imaginary[names[1]], n_img, g).unsqueeze(0).to(dev)
         scene = torch.cat([_resample(obs.parts[n].points, half, g) for n in names]).unsqueeze(0).to(dev)
         flags = _flags(half, half).to(dev)
-        target_src = torch.cat([_resample(obs.imaginary[n], half, g) for n in names]).unsqueeze(0).to(dev)
+        target_src = torch.cat([_resample(imaginary[n], half, g) for n in names]).unsqueeze(0).to(dev)
         centroid = scene.mean(1)
         shared = (sm.transformation.scene.sampling == af.scene.sampling == af.target.sampling
                   and target_src.shape[1] == scene.shape[1])
@@ -123,7 +153,10 @@ class LearnedPolicy(Policy):
             scene_h, target_h0 = split_hierarchy(both)
         else:
             scene_h = build_hierarchy(scene - centroid.unsqueeze(1), sm.transformation.scene.sampling)
-        pred = self.shape_model.predict(part1, part2, scene, flags, scene_hierarchy=scene_h)
+        direction = None
+        if ab.disassembly == "centroids":  # the paper's "heuristic disassembly direction"
+            direction = torch.nn.functional.normalize(part2.mean(1) - part1.mean(1), dim=-1)
+        pred = self.shape_model.predict(part1, part2, scene, flags, scene_hierarchy=scene_h, direction=direction)
         M = pred.M[0]
         R, t = M[:3, :3], M[:3, 3]
         target = target_src @ R.T + t
@@ -137,7 +170,7 @@ class LearnedPolicy(Policy):
         ctx = self.affordance.encode(scene, flags, target, flags, v_world.unsqueeze(0),
                                      scene_hierarchy=scene_h_af, target_hierarchy=target_h)
         try:
-            ranked = self.affordance.propose_ranked(ctx, flags, g, self.candidates)
+            ranked = self.affordance.propose_ranked(ctx, flags, g, self.candidates, random_points=not ab.affordance)
         except ValueError as e:
             raise PlanningError(str(e)) from e
         candidates, maps = {}, {}

@@ -232,10 +232,12 @@ class BiAffordance(nn.Module):
 
     # ---- inference ------------------------------------------------------------------------------
     def _sample_actions(self, which: int, ctx: Context, part_mask: torch.Tensor, g1: torch.Tensor | None,
-                        generator: torch.Generator, count: int = 1) -> list[GripperAction]:
-        """Batch of one. Draw points from the top fraction of the affordance map, actor samples at
-        each, and one action from the top fraction of their critic scores (the reference's choice);
-        then, up to `count` in all, the other best actions by critic score."""
+                        generator: torch.Generator, count: int = 1, random_points: bool = False
+                        ) -> list[GripperAction]:
+        """Batch of one. Draw points from the top fraction of the affordance map (`random_points`: from
+        the whole part, the paper's "w/o affordance"), actor samples at each, and one action from the
+        top fraction of their critic scores (the reference's choice); then, up to `count` in all, the
+        other best actions by critic score."""
         c = self.config
         candidates = torch.nonzero(part_mask[0]).squeeze(-1)
         if candidates.numel() == 0:
@@ -244,8 +246,11 @@ class BiAffordance(nn.Module):
         aff_head = self.affordance1 if which == 1 else self.affordance2
         actor = self.actor1 if which == 1 else self.actor2
         scores = aff_head(cond_fn(candidates.unsqueeze(0))).squeeze(-1)[0]  # (P,)
-        n_top = max(1, int(round(c.top_fraction * candidates.numel())))
-        top = scores.topk(n_top).indices
+        if random_points:
+            top = torch.arange(candidates.numel(), device=scores.device)
+        else:
+            top = scores.topk(max(1, int(round(c.top_fraction * candidates.numel())))).indices
+        n_top = top.numel()
         pick = top[torch.randperm(n_top, generator=generator, device=generator.device)[:c.infer_points].to(top.device)]
         points = candidates[pick]  # (p,)
         cond = cond_fn(points.unsqueeze(0))[0]  # (p, W)
@@ -270,12 +275,12 @@ class BiAffordance(nn.Module):
         return first[0], second[0]
 
     @torch.no_grad()
-    def propose_ranked(self, ctx: Context, scene_flags: torch.Tensor, generator: torch.Generator, count: int
-                       ) -> tuple[list[GripperAction], list[GripperAction]]:
+    def propose_ranked(self, ctx: Context, scene_flags: torch.Tensor, generator: torch.Generator, count: int,
+                       random_points: bool = False) -> tuple[list[GripperAction], list[GripperAction]]:
         """Up to `count` actions per gripper, `propose`'s first and then the critic's next best (the
         second gripper's all conditioned on the first gripper's first action): for a runtime that
         checks reach and clearance before it executes a grasp."""
-        a1 = self._sample_actions(1, ctx, scene_flags[..., 0] > 0.5, None, generator, count)
+        a1 = self._sample_actions(1, ctx, scene_flags[..., 0] > 0.5, None, generator, count, random_points)
         g1 = self.g1_feature(ctx, a1[0].index.view(1), a1[0].orientation.unsqueeze(0))
-        a2 = self._sample_actions(2, ctx, scene_flags[..., 1] > 0.5, g1, generator, count)
+        a2 = self._sample_actions(2, ctx, scene_flags[..., 1] > 0.5, g1, generator, count, random_points)
         return a1, a2

@@ -65,10 +65,12 @@ class ShapeModel(nn.Module):
 
     @torch.no_grad()
     def predict(self, part1: torch.Tensor, part2: torch.Tensor, scene: torch.Tensor,
-                scene_flags: torch.Tensor, scene_hierarchy: Hierarchy | None = None) -> ShapePrediction:
-        """`scene_hierarchy`, if given, must be built on `scene` minus its centroid."""
+                scene_flags: torch.Tensor, scene_hierarchy: Hierarchy | None = None,
+                direction: torch.Tensor | None = None) -> ShapePrediction:
+        """`scene_hierarchy`, if given, must be built on `scene` minus its centroid; `direction` (B, 3,
+        unit, S's frame), if given, replaces the disassembly predictor's (an ablation)."""
         feats = self.disassembly.shape(part1, part2)
-        direction = self.disassembly.predict(feats)
+        direction = self.disassembly.predict(feats) if direction is None else direction
         if scene_hierarchy is None:
             hierarchy, centroid = self._scene(scene)
         else:

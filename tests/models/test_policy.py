@@ -117,3 +117,30 @@ def test_learned_policy_by_name_in_process_and_behind_the_inference_service(chec
     assert got.source == "learned"
     assert {a: g.part for a, g in got.grasps.items()} == {a: g.part for a, g in expected.grasps.items()}
     assert np.linalg.norm(got.disassembly_dir) == pytest.approx(1.0)
+
+
+def test_the_papers_ablations_change_what_they_name(checkpoints):
+    from models.policy import Ablation, imperfect
+
+    obs = _observation()
+    arms = ("left", "right")
+    full = LearnedPolicy.from_checkpoints(checkpoints, threads=1).plan(obs, arms, np.random.default_rng(2))
+    centroids = LearnedPolicy.from_checkpoints(checkpoints, threads=1, ablation=Ablation(disassembly="centroids"))
+    plan = centroids.plan(obs, arms, np.random.default_rng(2))
+    d_S = plan.alignment[:3, :3].T @ plan.disassembly_dir  # back in the imaginary shape's frame
+    between = obs.imaginary["shard_b"].mean(0) - obs.imaginary["shard_a"].mean(0)
+    assert np.degrees(np.arccos(d_S @ between / np.linalg.norm(between))) < 5.0
+    random_points = LearnedPolicy.from_checkpoints(checkpoints, threads=1, ablation=Ablation(affordance=False))
+    plan = random_points.plan(obs, arms, np.random.default_rng(2))
+    assert {a: g.part for a, g in plan.grasps.items()} == {a: g.part for a, g in full.grasps.items()}
+    assert any(not np.allclose(plan.grasps[a].contact_point, full.grasps[a].contact_point) for a in arms)
+    noisy = Ablation(shape_noise_m=0.004, shape_missing=0.2)
+    plan = LearnedPolicy.from_checkpoints(checkpoints, threads=1, ablation=noisy).plan(obs, arms,
+                                                                                      np.random.default_rng(2))
+    assert not np.allclose(plan.alignment, full.alignment)
+    points = obs.imaginary["shard_a"]
+    cut = imperfect(points, Ablation(shape_missing=0.2), np.random.default_rng(0))
+    assert len(cut) == len(points) - int(0.2 * len(points))
+    gone = points[~(np.linalg.norm(points[:, None] - cut[None], axis=-1).min(1) < 1e-12)]
+    reach = np.linalg.norm(gone - gone.mean(0), axis=1).max()  # one region around a point, not scattered
+    assert reach < np.linalg.norm(points - points.mean(0), axis=1).max()
