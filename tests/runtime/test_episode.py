@@ -135,3 +135,16 @@ def test_the_default_robot_yaml_runs_a_whole_assembly_episode(tmp_path, robot_ya
     ents = entities(load_chunks(run_dir / "recording.rrd"))
     assert {"/world/objects/piece_0/mesh", "/world/objects/piece_1/mesh", "/task/phase/pick"} <= ents
     assert any(e.startswith("/world/plan/") for e in ents), "the plan is drawn in 3D"
+
+
+def test_robot_yaml_with_the_learned_pick_plans_from_the_shipped_checkpoint(tmp_path, robot_yaml):
+    """`--set task.states.pick.impl=learned` on a fresh clone: the plan comes from the networks in
+    models/weights/ with no other setting (the first seconds of the episode; how well it assembles is
+    the evaluation's business)."""
+    run_cli("run", str(robot_yaml), "--out", str(tmp_path), "--set", "task.states.pick.impl=learned",
+            "--set", "task.max_sim_time_s=3", timeout=600)
+    run_dir = only_run_dir(tmp_path)
+    verdict = json.loads((run_dir / "verdict.json").read_text())
+    assert verdict["status"] == "failed" and "max_sim_time_s" in verdict["reason"], verdict["reason"]
+    events = texts(load_chunks(run_dir / "recording.rrd"), "/task/events")
+    assert any(e.startswith("pick: plan from 'learned'") for e in events), events[:10]
