@@ -20,17 +20,21 @@ run: setup
 test: setup
 	$(BIN)/python -m pytest -q tests
 
-# The learned policy from scratch: objects -> disassembly pairs -> collected episodes -> both networks.
+# The learned policy from scratch: objects -> disassembly pairs -> collected episodes -> both networks -> models/weights.
+# The defaults are the recipe of the shipped checkpoint (README, "The shipped checkpoint").
 # make checkpoint COLLECT=14000 COLLECT_ARGS='--ray auto' DEVICE=cuda: the paper's scale on a cluster (README).
-COLLECT   ?= 200
-STEPS     ?= 2000
-DEVICE    ?= cpu
-CKPT      ?= runs/checkpoint
+COLLECT          ?= 126
+SHAPE_STEPS      ?= 1500
+AFFORDANCE_STEPS ?= 1000
+DEVICE           ?= cpu
+CKPT             ?= runs/checkpoint
 checkpoint: setup
 	$(BIN)/runtime build-pairs --out $(CKPT)/data/pairs.npz --instances 8
 	$(BIN)/runtime collect robot.yaml --episodes $(COLLECT) --out $(CKPT)/data/episodes $(COLLECT_ARGS)
-	$(BIN)/runtime train disassembly --data $(CKPT)/data/pairs.npz --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
-	$(BIN)/runtime train affordance --data $(CKPT)/data/episodes --out $(CKPT) --steps $(STEPS) --device $(DEVICE)
+	$(BIN)/runtime train disassembly --data $(CKPT)/data/pairs.npz --out $(CKPT) --steps $(SHAPE_STEPS) \
+		--threads 1 --device $(DEVICE)
+	$(BIN)/runtime train affordance --data $(CKPT)/data/episodes --out $(CKPT) --steps $(AFFORDANCE_STEPS) \
+		--device $(DEVICE)
 	$(BIN)/runtime ship-checkpoint --from $(CKPT) --to models/weights
 
 emulators: setup   # the FCI emulators' own venvs (.cache/emulators/); the tests build them on first use too
