@@ -67,6 +67,10 @@ def read_manifest(directory: Path, kind: str, architecture: str) -> dict:
     return manifest
 
 
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def load_state(directory: Path, kind: str) -> dict:
     """The .pt's contents; where the manifest records the file's SHA-256 (a shipped checkpoint,
     models/ship.py), the file must have it."""
@@ -76,7 +80,7 @@ def load_state(directory: Path, kind: str) -> dict:
     manifest_path = path.with_suffix(".json")
     expected = json.loads(manifest_path.read_text()).get("weights_sha256") if manifest_path.exists() else None
     if expected is not None:
-        found = hashlib.sha256(path.read_bytes()).hexdigest()
+        found = file_sha256(path)
         if found != expected:
             raise CheckpointError(f"{path}: SHA-256 {found[:12]}.. does not match {manifest_path}:weights_sha256 "
                                   f"{expected[:12]}.. (the weights and their manifest are from different runs)")

@@ -7,21 +7,16 @@ each manifest extended by `weights_sha256` (the shipped .pt's SHA-256, checked o
 source folder and the loss-curve PNG beside it."""
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from pathlib import Path
 
 import torch
 
-from models.checkpoint import CheckpointError, load_state
+from models.checkpoint import CheckpointError, file_sha256, load_state
 
 SHIPPED = Path(__file__).resolve().parent / "weights"
 KINDS = ("shape_model", "affordance")
-
-
-def sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def ship_checkpoints(src: Path, dest: Path = SHIPPED) -> dict[str, dict]:
@@ -37,7 +32,7 @@ def ship_checkpoints(src: Path, dest: Path = SHIPPED) -> dict[str, dict]:
         weights = {k: v.detach().cpu().contiguous() for k, v in state["model"].items()}
         torch.save({"model": weights, "step": state.get("step")}, dest / f"{kind}.pt")
         manifest = json.loads((src / f"{kind}.json").read_text())
-        manifest.update(weights_sha256=sha256(dest / f"{kind}.pt"), shipped_from=str(src), weights_only=True)
+        manifest.update(weights_sha256=file_sha256(dest / f"{kind}.pt"), shipped_from=str(src), weights_only=True)
         (dest / f"{kind}.json").write_text(json.dumps(manifest, indent=2) + "\n")
         if (src / f"{kind}_losses.png").exists():
             shutil.copy(src / f"{kind}_losses.png", dest / f"{kind}_losses.png")

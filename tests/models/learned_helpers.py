@@ -1,11 +1,34 @@
-"""What the learned-policy tests share: a two-part observation of a synthetic cut box, and the plan a
-real inference service process returns for it."""
+"""What the learned-policy tests share: both checkpoints trained for two steps on synthetic data, a
+two-part observation of a synthetic cut box, and the plan a real inference service process returns for it."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
-from models.data.synthetic import synthetic_cut_box_pairs
+from models.data.affordance_data import AffordanceDataSettings
+from models.data.episodes import EpisodeStore
+from models.data.synthetic import synthetic_cut_box_pairs, synthetic_episode
+from models.presets import tiny_affordance_config, tiny_shape_config
+from models.train import TrainConfig
+from models.training_jobs import affordance_trainer, shape_trainer
 from perception.observation import Observation, PartCloud
+
+TINY_TRAINING = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
+
+
+def train_tiny_checkpoints(out: Path) -> Path:
+    """`out` holding a shape model and a BiAffordance of the tiny presets, trained briefly on synthetic
+    cut-box pairs and eight synthetic episodes (in `out/episodes`)."""
+    pairs = synthetic_cut_box_pairs(4)
+    shape_trainer(pairs, out, TINY_TRAINING, tiny_shape_config()).run(progress=False)
+    store = EpisodeStore(out / "episodes")
+    rng = np.random.default_rng(0)
+    for i in range(8):
+        store.append(synthetic_episode(rng, pairs, i % 4))
+    affordance_trainer(store, out, TINY_TRAINING, tiny_affordance_config(),
+                       AffordanceDataSettings(scene_points=256, target_points=256)).run(progress=False)
+    return out
 
 
 def observation() -> Observation:
@@ -24,7 +47,6 @@ def plan_behind_the_service(tmp_path, params: dict, obs: Observation, seed: int)
     import socket
     import subprocess
     import sys
-    from pathlib import Path
 
     import yaml
     import zenoh

@@ -4,33 +4,15 @@ import numpy as np
 import pytest
 
 from models.checkpoint import CheckpointError
-from models.data.episodes import EpisodeStore
-from models.data.synthetic import synthetic_cut_box_pairs, synthetic_episode
 from models.planner import Policy, PlanningError
 from models.policy import LearnedPolicy
-from models.presets import tiny_affordance_config, tiny_shape_config
-from models.train import TrainConfig
-from models.training_jobs import affordance_trainer, shape_trainer
 from perception.observation import Observation
 from tests.models.learned_helpers import observation as _observation
-from tests.models.learned_helpers import plan_behind_the_service
-
-CONFIG = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
-
+from tests.models.learned_helpers import plan_behind_the_service, train_tiny_checkpoints
 
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ckpt")
-    pairs = synthetic_cut_box_pairs(4)
-    shape_trainer(pairs, out, CONFIG, tiny_shape_config()).run(progress=False)
-    store = EpisodeStore(out / "episodes")
-    rng = np.random.default_rng(0)
-    for i in range(8):
-        store.append(synthetic_episode(rng, pairs, i % 4))
-    from models.data.affordance_data import AffordanceDataSettings
-    affordance_trainer(store, out, CONFIG, tiny_affordance_config(),
-                       AffordanceDataSettings(scene_points=256, target_points=256)).run(progress=False)
-    return out
+    return train_tiny_checkpoints(tmp_path_factory.mktemp("ckpt"))
 
 
 def test_plan_is_a_valid_assembly_plan(checkpoints):

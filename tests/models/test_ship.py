@@ -6,32 +6,19 @@ import numpy as np
 import pytest
 import torch
 
-from models.checkpoint import CheckpointError
-from models.data.affordance_data import AffordanceDataSettings
-from models.data.episodes import EpisodeStore
-from models.data.synthetic import synthetic_cut_box_pairs, synthetic_episode
+from models.checkpoint import CheckpointError, file_sha256
+from models.data.synthetic import synthetic_cut_box_pairs
 from models.policy import LearnedPolicy
-from models.presets import tiny_affordance_config, tiny_shape_config
-from models.ship import KINDS, SHIPPED, sha256, ship_checkpoints
+from models.presets import tiny_shape_config
+from models.ship import KINDS, SHIPPED, ship_checkpoints
 from models.train import TrainConfig
-from models.training_jobs import affordance_trainer, shape_trainer
+from models.training_jobs import shape_trainer
 from tests.models.learned_helpers import observation as _observation
-
-CONFIG = TrainConfig(steps=2, batch_size=2, val_every=2, checkpoint_every=2, threads=1)
-
+from tests.models.learned_helpers import train_tiny_checkpoints
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    out = tmp_path_factory.mktemp("train")
-    pairs = synthetic_cut_box_pairs(4)
-    shape_trainer(pairs, out, CONFIG, tiny_shape_config()).run(progress=False)
-    store = EpisodeStore(out / "episodes")
-    rng = np.random.default_rng(0)
-    for i in range(8):
-        store.append(synthetic_episode(rng, pairs, i % 4))
-    affordance_trainer(store, out, CONFIG, tiny_affordance_config(),
-                       AffordanceDataSettings(scene_points=256, target_points=256)).run(progress=False)
-    return out
+    return train_tiny_checkpoints(tmp_path_factory.mktemp("train"))
 
 
 def test_a_shipped_folder_plans_as_its_training_folder_did_with_the_weights_only(trained, tmp_path):
@@ -39,7 +26,7 @@ def test_a_shipped_folder_plans_as_its_training_folder_did_with_the_weights_only
     for kind in KINDS:
         state = torch.load(tmp_path / "weights" / f"{kind}.pt", weights_only=False)
         assert set(state) == {"model", "step"}  # no optimizer, no scheduler
-        assert manifests[kind]["weights_sha256"] == sha256(tmp_path / "weights" / f"{kind}.pt")
+        assert manifests[kind]["weights_sha256"] == file_sha256(tmp_path / "weights" / f"{kind}.pt")
         assert manifests[kind]["shipped_from"] == str(trained)
     obs = _observation()
     shipped = LearnedPolicy.from_checkpoints(tmp_path / "weights", threads=1).plan(
@@ -76,7 +63,7 @@ def test_shipping_needs_both_checkpoints(tmp_path):
 def test_the_shipped_checkpoint_matches_its_manifests_and_names_its_data():
     for kind in KINDS:
         manifest = json.loads((SHIPPED / f"{kind}.json").read_text())
-        assert manifest["weights_sha256"] == sha256(SHIPPED / f"{kind}.pt"), kind
+        assert manifest["weights_sha256"] == file_sha256(SHIPPED / f"{kind}.pt"), kind
         assert manifest["data"]["hash"] and manifest["code_version"] and "seed" in manifest["train"]
         assert manifest["step"] == manifest["train"]["steps"]  # a finished run, not an intermediate save
     assert json.loads((SHIPPED / "affordance.json").read_text())["data"]["episodes"] >= 100
