@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from models.data.episodes import EpisodeStore  # noqa: E402
 from models.train import TrainConfig  # noqa: E402
-from models.training_jobs import affordance_trainer  # noqa: E402
+from models.training_jobs import affordance_trainer, held_out_count  # noqa: E402
 
 
 def main() -> None:
@@ -30,8 +30,9 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     store = EpisodeStore(args.data)
-    n = len(list(store.records()))
-    n_train = n - max(1, round(0.2 * n))
+    records = list(store.records())
+    n = len(records)
+    n_train = n - held_out_count(n, 0.2)
     sizes = [int(s) for s in args.sizes.split(",")] if args.sizes else sorted({max(4, n_train // 4),
                                                                                  max(4, n_train // 2), n_train})
     config = TrainConfig(steps=args.steps, val_every=args.steps, checkpoint_every=args.steps, threads=args.threads)
@@ -44,7 +45,7 @@ def main() -> None:
         rows.append({"train_episodes": size, **{k: round(metrics[k], 3) for k in
                                                  ("critic2_auc", "critic2_accuracy", "critic2_bce", "critic1_auc")
                                                  if k in metrics}, "train_s": round(time.perf_counter() - t, 1)})
-    positives = sum(bool(r.success) for r in store.records())
+    positives = sum(bool(r.success) for r in records)
     print(json.dumps({"curve": rows, "conditions": {"episodes": n, "positives": positives, "held_out": n - n_train,
                                                     "steps": args.steps, "data": str(args.data)}}))
 

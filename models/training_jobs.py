@@ -106,6 +106,11 @@ def evaluate_affordance(model: BiAffordance, records: list[EpisodeRecord], setti
     return out
 
 
+def held_out_count(episodes: int, val_fraction: float) -> int:
+    """How many of `episodes` `affordance_trainer` holds out: the fraction, at least one, never all."""
+    return min(max(1, int(round(val_fraction * episodes))), episodes - 1) if episodes > 1 else 0
+
+
 def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
                        model_config: AffordanceConfig = AffordanceConfig(),
                        data: AffordanceDataSettings = AffordanceDataSettings(), val_fraction: float = 0.2,
@@ -116,7 +121,7 @@ def affordance_trainer(store: EpisodeStore, out_dir: Path, config: TrainConfig,
     if not records:
         raise ValueError(f"{store.root}: no episodes to train on")
     order = np.random.default_rng(config.seed).permutation(len(records))
-    n_val = min(max(1, int(round(val_fraction * len(records)))), len(records) - 1) if len(records) > 1 else 0
+    n_val = held_out_count(len(records), val_fraction)
     val = [records[i] for i in order[:n_val]]
     train = [records[i] for i in order[n_val:]][:train_limit]
     torch.manual_seed(config.seed)
