@@ -42,3 +42,11 @@ class PickParams(SkillParams):
     turn_drop_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.01
     turn_max_drop_m: Annotated[float, Field(ge=0.0, le=0.1)] = 0.025
     turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)
+
+
+class LearnedPickParams(PickParams):
+    # The learned actor's grasps turned about their approach (and moved along it) until the pads straddle
+    # material, as the heuristic's are, else the heuristic's own grasp within `fit_radius_m` of the proposed
+    # point (skills/policies/hand_fit.py); false: the actor's grasps as proposed.
+    fit_to_hand: bool = True
+    fit_radius_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.05

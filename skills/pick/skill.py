@@ -35,9 +35,11 @@ from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
-from skills.pick.params import PickParams
+from skills.pick.params import LearnedPickParams, PickParams
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_on_table
+from skills.policies.hand_fit import HandFitted
+from skills.policies.heuristic import HeuristicPolicy
 
 
 class PickSkill(Skill):
@@ -317,12 +319,19 @@ class ServicePick(HeuristicPick):
 class LearnedPick(HeuristicPick):
     """The paper's learned policy in this process: the shape model and BiAffordance of
     `services.affordance.params.checkpoints` where `services.affordance.policy` is `learned`, else the
-    checkpoint shipped in models/weights/."""
+    checkpoint shipped in models/weights/; its grasps fitted to the hand (`fit_to_hand`,
+    skills/policies/hand_fit.py) unless the params say not to."""
 
     impl = "learned"
+    Params = LearnedPickParams
 
     def planner(self) -> Policy:
-        return self.ctx.policy("learned")
+        learned = self.ctx.policy("learned")
+        if not self.params.fit_to_hand:
+            return learned
+        heuristic = self.ctx.policy("heuristic")
+        assert isinstance(heuristic, HeuristicPolicy)
+        return HandFitted(learned, heuristic, self.params.fit_radius_m)
 
 
 class OraclePick(PickSkill):

@@ -15,7 +15,7 @@ until its separation direction lies along the world y axis, the line between the
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Callable
 
@@ -390,6 +390,73 @@ class HeuristicPolicy(Policy):
                                                                _lever(fitting[i].X_WG, registered.centre)))
             fitting = [fitting[i] for i in order]
         return fitting
+
+    def fit_to_hand(self, obs: Observation, plan: AssemblyPlan, part: str, proposed: list[GraspPose],
+                    rng: np.random.Generator, radius_m: float = 0.05, nearby_tries: int = 60) -> list[GraspPose]:
+        """Another planner's grasps of `part` (a point, an approach axis and an x-axis each, as the
+        learned actor proposes them) made to straddle material as this policy's own do: the proposal's
+        x-axis turned about its approach in `candidate_step_deg` steps, the TCP `grasp_depth_m` past the
+        point (then `deeper_m` further), checked against the cloud and the registered part as
+        `grasp_candidates` checks its own, the best-fitting turn kept (one that clears the other piece
+        once assembled first). Where no turn fits, up to `nearby_tries` of this policy's own samples at
+        graspable points within `radius_m` of the proposed one. Those whose pads hold without pivoting
+        come first, then those that pivot, then the proposals nothing fits, unchanged: each group in the
+        proposer's order (the proposer's score stays with each grasp)."""
+        names = tuple(g.part for g in plan.grasps.values())
+        registered = self._registered(obs, names, plan.disassembly_dir, plan.alignment) if len(names) == 2 else {}
+        here = registered.get(part)
+        cloud = obs.parts[part]
+        material = cloud.points if here is None else np.concatenate([cloud.points, here.points])
+        everything = np.concatenate([obs.parts[n].points for n in obs.parts] + [r.points for r in registered.values()])
+        checks = _FingerChecks(material, everything, float(cloud.points[:, 2].min()))
+        graspable = self.graspable(cloud)
+        groups: tuple[list[GraspPose], list[GraspPose], list[GraspPose]] = ([], [], [])
+        for grasp in proposed:
+            contact = np.asarray(grasp.contact_point, dtype=np.float64)
+            tries = [(contact, unit(grasp.approach), grasp.x_axis)]
+            near = np.flatnonzero(graspable & (np.linalg.norm(cloud.points - contact, axis=1) <= radius_m))
+            for _ in range(nearby_tries if len(near) else 0):
+                index, approach = self._sample_approach(part, cloud, near, rng)
+                tries.append((np.asarray(cloud.points[index], dtype=np.float64), approach,
+                              _random_perpendicular(approach, rng)))
+            fitted = self._first_fit(checks, here, tries)
+            if fitted is None:
+                groups[2].append(grasp)
+            else:
+                group, X_WG, point = fitted
+                groups[group].append(replace(grasp, X_WG=X_WG, contact_point=point))
+        return [g for group in groups for g in group]
+
+    def _first_fit(self, checks: _FingerChecks, here: Registered | None,
+                   tries: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """(0 if steady else 1, TCP pose, contact) of the first try (contact, approach, x-axis) at which a
+        turn fits without pivoting, else of the first at which one fits pivoting; approaches from below
+        are skipped."""
+        p = self.params
+        step = max(1, round(360.0 / p.candidate_step_deg))
+        depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]
+        pivoting = None
+        for contact, approach, x_axis in tries:
+            if approach[2] > p.max_approach_up:
+                continue
+            poses = self._turn_poses(_turn_rotations(approach, x_axis, step, p.candidate_step_deg), contact,
+                                     approach, depths)
+            for group, steady in ((0, True), (1, False)):
+                if group == 1 and pivoting is not None:
+                    break
+                scores = checks.scores(poses, contact, approach, depths, steady)
+                turns = next(([(score, X_WG) for X_WG, score in zip(at_depth, scores[d * step:(d + 1) * step])
+                               if score is not None]
+                              for d, at_depth in enumerate(poses)
+                              if any(s is not None for s in scores[d * step:(d + 1) * step])), [])
+                if turns:
+                    clearing = [t for t in turns if here is None or here.clears(t[1])]
+                    best = (group, max(clearing or turns, key=lambda t: t[0])[1].copy(), contact)
+                    if group == 0:
+                        return best
+                    pivoting = best
+                    break
+        return pivoting
 
     # -- alignment -----------------------------------------------------------------------------------
     def alignment(self, obs: Observation, names: tuple[str, str], rng: np.random.Generator
