@@ -44,7 +44,9 @@ class PickParams(SkillParams):
     turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)
 
 
-class LearnedPickParams(PickParams):
+class FittedPickParams(PickParams):
+    """`pick` with another planner's grasps (impl learned, service)."""
+
     # The learned actor's grasps turned about their approach (and moved along it) until the pads straddle
     # material, as the heuristic's are, else the heuristic's own grasp within `fit_radius_m` of the proposed
     # point (skills/policies/hand_fit.py); false: the actor's grasps as proposed.

@@ -35,7 +35,7 @@ from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
-from skills.pick.params import LearnedPickParams, PickParams
+from skills.pick.params import FittedPickParams, PickParams
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_on_table
 from skills.policies.hand_fit import HandFitted
@@ -307,31 +307,43 @@ class HeuristicPick(PickSkill):
         return on_table
 
 
-class ServicePick(HeuristicPick):
-    """The plug-in point of a learned planner: the plan request goes to the inference service."""
+class FittedPick(HeuristicPick):
+    """A pick whose plan comes from another planner (`proposer`), its grasps fitted to the hand
+    (skills/policies/hand_fit.py) unless `params.fit_to_hand` is false."""
+
+    Params = FittedPickParams
+
+    def proposer(self) -> Policy:
+        raise NotImplementedError
+
+    def planner(self) -> Policy:
+        proposer = self.proposer()
+        if not self.params.fit_to_hand:
+            return proposer
+        heuristic = self.ctx.policy("heuristic")
+        assert isinstance(heuristic, HeuristicPolicy)
+        return HandFitted(proposer, heuristic, self.params.fit_radius_m)
+
+
+class ServicePick(FittedPick):
+    """The plug-in point of a learned planner: the plan request goes to the inference service (a served
+    heuristic's grasps already fit: fitting keeps them)."""
 
     impl = "service"
 
-    def planner(self) -> Policy:
+    def proposer(self) -> Policy:
         return self.ctx.policy("service")
 
 
-class LearnedPick(HeuristicPick):
+class LearnedPick(FittedPick):
     """The paper's learned policy in this process: the shape model and BiAffordance of
     `services.affordance.params.checkpoints` where `services.affordance.policy` is `learned`, else the
-    checkpoint shipped in models/weights/; its grasps fitted to the hand (`fit_to_hand`,
-    skills/policies/hand_fit.py) unless the params say not to."""
+    checkpoint shipped in models/weights/."""
 
     impl = "learned"
-    Params = LearnedPickParams
 
-    def planner(self) -> Policy:
-        learned = self.ctx.policy("learned")
-        if not self.params.fit_to_hand:
-            return learned
-        heuristic = self.ctx.policy("heuristic")
-        assert isinstance(heuristic, HeuristicPolicy)
-        return HandFitted(learned, heuristic, self.params.fit_radius_m)
+    def proposer(self) -> Policy:
+        return self.ctx.policy("learned")
 
 
 class OraclePick(PickSkill):

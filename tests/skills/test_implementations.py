@@ -44,3 +44,12 @@ def test_parameter_typo_is_an_error_naming_the_field():
     with pytest.raises(ConfigError) as err:
         load_config(ROOT / "robot.yaml", ["task.states.align.params.gap_mm=0.05"])
     assert "task.states.align.params.gap_mm" in str(err.value)
+
+
+def test_an_implementations_own_parameters_are_accepted_for_it_only():
+    learned = load_config(ROOT / "robot.yaml", ["task.states.pick.impl=learned",
+                                                "task.states.pick.params.fit_to_hand=false"])
+    assert learned.task.states["pick"].params.fit_to_hand is False
+    with pytest.raises(ConfigError) as err:
+        load_config(ROOT / "robot.yaml", ["task.states.pick.params.fit_to_hand=false"])  # the heuristic's pick
+    assert "task.states.pick.params.fit_to_hand" in str(err.value) and "unknown key" in str(err.value)
