@@ -193,6 +193,17 @@ class _FingerChecks:
             steady)
 
 
+def _shallowest_fits(poses: np.ndarray, scores: list[float | None]) -> list[tuple[float, np.ndarray]]:
+    """(score, TCP pose) of the fitting turns at the shallowest depth where any fits (poses (D, K, 4, 4)
+    and their `finger_fits` scores, depth-major); empty if none fits at any depth."""
+    turns = poses.shape[1]
+    for d, at_depth in enumerate(poses):
+        fits = [(score, X_WG) for X_WG, score in zip(at_depth, scores[d * turns:(d + 1) * turns]) if score is not None]
+        if fits:
+            return fits
+    return []
+
+
 class HeuristicParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -374,10 +385,8 @@ class HeuristicPolicy(Policy):
             rotations = _turn_rotations(approach, _random_perpendicular(approach, rng), step, p.candidate_step_deg)
             poses = self._turn_poses(rotations, contact, approach, depths)
             scores = checks.scores(poses, contact, approach, depths, steady)
-            turns = next(([GraspPose(part=part, X_WG=X_WG.copy(), contact_point=contact, score=score)
-                           for X_WG, score in zip(at_depth, scores[d * step:(d + 1) * step]) if score is not None]
-                          for d, at_depth in enumerate(poses)
-                          if any(s is not None for s in scores[d * step:(d + 1) * step])), [])
+            turns = [GraspPose(part=part, X_WG=X_WG.copy(), contact_point=contact, score=score)
+                     for score, X_WG in _shallowest_fits(poses, scores)]
             if not turns or any(np.linalg.norm(contact - g.contact_point) <= MIN_CANDIDATE_SPACING_M for g in fitting):
                 continue
             clearing = [g for g in turns if registered is None or registered.clears(g.X_WG)]
@@ -445,10 +454,7 @@ class HeuristicPolicy(Policy):
                 if group == 1 and pivoting is not None:
                     break
                 scores = checks.scores(poses, contact, approach, depths, steady)
-                turns = next(([(score, X_WG) for X_WG, score in zip(at_depth, scores[d * step:(d + 1) * step])
-                               if score is not None]
-                              for d, at_depth in enumerate(poses)
-                              if any(s is not None for s in scores[d * step:(d + 1) * step])), [])
+                turns = _shallowest_fits(poses, scores)
                 if turns:
                     clearing = [t for t in turns if here is None or here.clears(t[1])]
                     best = (group, max(clearing or turns, key=lambda t: t[0])[1].copy(), contact)
