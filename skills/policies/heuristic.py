@@ -17,10 +17,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cache
-from typing import Callable
+from typing import Callable, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from scipy.spatial import cKDTree
 
 from hw.panda.limits import GRIPPER_WIDTH_MAX
 from models.plan import AssemblyPlan, GraspPose
@@ -204,6 +205,18 @@ def _shallowest_fits(poses: np.ndarray, scores: list[float | None]) -> list[tupl
     return []
 
 
+def seam_normal(first: np.ndarray, second: np.ndarray, towards: np.ndarray, within_m: float) -> np.ndarray:
+    """The unit normal, on `towards`' side, of the plane fitted (least squares) to where two parts meet:
+    the points of each within `within_m` of the other. `towards` itself where fewer than 10 such points."""
+    near = [a[cKDTree(b).query(a, distance_upper_bound=within_m)[0] < within_m] for a, b in ((first, second),
+                                                                                      (second, first))]
+    seam = np.concatenate(near)
+    if len(seam) < 10:
+        return towards
+    normal = np.linalg.svd(seam - seam.mean(axis=0), full_matrices=False)[2][-1]
+    return unit(normal if normal @ towards >= 0 else -normal)
+
+
 class HeuristicParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -226,6 +239,11 @@ class HeuristicParams(BaseModel):
     lift_m: float = Field(0.3, ge=0, le=1.0, description="alignment pose height above the parts' midpoint")
     max_tilt_deg: float = Field(45.0, ge=0, le=90, description="random turn about each horizontal axis")
     min_abs_y: float = Field(0.8, ge=0, le=1, description="required |y| of the turned separation direction")
+    direction: Literal["centroids", "seam"] = Field(
+        "centroids", description="the disassembly direction from the imaginary shape: the line between the parts' "
+        "centroids (the paper's), or the normal of the plane fitted to the seam (the points of each part within "
+        "seam_m of the other)")
+    seam_m: float = Field(0.008, gt=0, le=0.05)
 
 
 @dataclass(frozen=True)
@@ -482,6 +500,8 @@ class HeuristicPolicy(Policy):
         if np.linalg.norm(separation) < 1e-6:
             raise PlanningError(f"parts {names[0]!r} and {names[1]!r} have the same centroid: no separation direction")
         separation = unit(separation)
+        if p.direction == "seam" and all(n in obs.imaginary for n in names):
+            separation = seam_normal(shapes[0], shapes[1], separation, p.seam_m)
         target = (observed[0] + observed[1]) / 2 + np.array([0.0, 0.0, p.lift_m])
         yaw = np.eye(3)
         if np.linalg.norm(separation[:2]) > 1e-6:  # turn about z first so the tilts have a chance

@@ -303,3 +303,31 @@ def _plain_finger_fit(X_WG, part, obstacles, floor_z):
     if (tips @ R.T + t)[:, 2].min() < floor_z + 0.004:
         return None
     return -(hi - lo + abs(hi + lo) / 2) / 0.068
+
+
+def _box_surface(lo, hi, n=3000, seed=0) -> np.ndarray:
+    """Points on the faces of the box [lo, hi] (each face as likely as its area)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    p = rng.uniform(lo, hi, (n, 3))
+    axis, side = rng.integers(0, 3, n), rng.integers(0, 2, n)
+    p[np.arange(n), axis] = np.where(side == 1, hi[axis], lo[axis])
+    return p
+
+
+def test_the_seam_direction_is_the_normal_of_where_the_parts_meet_not_the_line_between_their_centroids():
+    from skills.policies.heuristic import seam_normal
+    first = _box_surface([-0.05, 0.0, 0.0], [0.0, 0.1, 0.05], seed=1)  # they meet on x = 0, offset along y
+    second = _box_surface([0.0, 0.05, 0.0], [0.05, 0.15, 0.05], seed=2)
+    centroids = second.mean(axis=0) - first.mean(axis=0)
+    unit = centroids / np.linalg.norm(centroids)
+    assert unit @ [1.0, 0.0, 0.0] < 0.75, "the centroids' line is 45 deg off the seam's normal"
+    normal = seam_normal(first, second, unit, 0.008)
+    assert normal @ [1.0, 0.0, 0.0] > np.cos(np.radians(3.0))
+    assert np.array_equal(seam_normal(first, second + [0.5, 0, 0], unit, 0.008), unit), "apart: no seam to fit"
+    obs = Observation(parts={"piece_0": PartCloud(first, np.zeros_like(first)),
+                             "piece_1": PartCloud(second, np.zeros_like(second))},
+                      scene=np.zeros((0, 3)), time=0.0, imaginary={"piece_0": first, "piece_1": second})
+    for params, expected in ((HeuristicParams(direction="seam"), [1.0, 0.0, 0.0]), (HeuristicParams(), unit)):
+        d, M = HeuristicPolicy(params).alignment(obs, ("piece_0", "piece_1"), np.random.default_rng(0))
+        assert (M[:3, :3].T @ d) @ expected > np.cos(np.radians(3.0)), "the direction, in the imaginary frame"
