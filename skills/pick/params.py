@@ -47,8 +47,8 @@ class PickParams(SkillParams):
 class FittedPickParams(PickParams):
     """`pick` with another planner's grasps (impl learned, service)."""
 
-    # The learned actor's grasps turned about their approach (and moved along it) until the pads straddle
+    # The planner's grasps turned about their approach (and moved along it) until the pads straddle
     # material, as the heuristic's are, else the heuristic's own grasp within `fit_radius_m` of the proposed
-    # point (skills/policies/hand_fit.py); false: the actor's grasps as proposed.
+    # point (skills/policies/hand_fit.py); false: the grasps as proposed.
     fit_to_hand: bool = True
     fit_radius_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.05

@@ -390,8 +390,7 @@ class HeuristicPolicy(Policy):
         """Up to `n_candidates` new points' best-fitting grasps, sampled over `fit_tries` points (see
         `grasp_candidates`); `steady`: as for `finger_fits`."""
         p = self.params
-        step = max(1, round(360.0 / p.candidate_step_deg))
-        depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]  # the deeper ones if none fits
+        step, depths = self._turns_and_depths()
         fitting: list[GraspPose] = []
         clear: list[bool] = []  # per fitting candidate: its hand clears the other piece once assembled
         separate: list[bool] = []  # ... and stays on its part's side of the seam
@@ -460,27 +459,36 @@ class HeuristicPolicy(Policy):
         turn fits without pivoting, else of the first at which one fits pivoting; approaches from below
         are skipped."""
         p = self.params
-        step = max(1, round(360.0 / p.candidate_step_deg))
-        depths = [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]
+        step, depths = self._turns_and_depths()
         pivoting = None
         for contact, approach, x_axis in tries:
             if approach[2] > p.max_approach_up:
                 continue
             poses = self._turn_poses(_turn_rotations(approach, x_axis, step, p.candidate_step_deg), contact,
                                      approach, depths)
-            for group, steady in ((0, True), (1, False)):
-                if group == 1 and pivoting is not None:
-                    break
-                scores = checks.scores(poses, contact, approach, depths, steady)
-                turns = _shallowest_fits(poses, scores)
-                if turns:
-                    clearing = [t for t in turns if here is None or here.clears(t[1])]
-                    best = (group, max(clearing or turns, key=lambda t: t[0])[1].copy(), contact)
-                    if group == 0:
-                        return best
-                    pivoting = best
-                    break
+            if (steady := self._best_turn(checks, here, poses, contact, approach, depths, True)) is not None:
+                return 0, steady, contact
+            if pivoting is None and (pivot := self._best_turn(checks, here, poses, contact, approach, depths,
+                                                              False)) is not None:
+                pivoting = (1, pivot, contact)
         return pivoting
+
+    @staticmethod
+    def _best_turn(checks: _FingerChecks, here: Registered | None, poses: np.ndarray, contact: np.ndarray,
+                   approach: np.ndarray, depths: list[float], steady: bool) -> np.ndarray | None:
+        """The best-fitting of the turns `poses` at the shallowest depth where any fits (one that clears the
+        other piece once assembled first), or None."""
+        turns = _shallowest_fits(poses, checks.scores(poses, contact, approach, depths, steady))
+        if not turns:
+            return None
+        clearing = [t for t in turns if here is None or here.clears(t[1])]
+        return max(clearing or turns, key=lambda t: t[0])[1].copy()
+
+    def _turns_and_depths(self) -> tuple[int, list[float]]:
+        """How many x-axis turns a grasp point gets, and the TCP depths past it tried (the deeper ones where
+        none fits)."""
+        p = self.params
+        return max(1, round(360.0 / p.candidate_step_deg)), [p.grasp_depth_m + extra for extra in (0.0, *p.deeper_m)]
 
     # -- alignment -----------------------------------------------------------------------------------
     def alignment(self, obs: Observation, names: tuple[str, str], rng: np.random.Generator

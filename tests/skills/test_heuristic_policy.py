@@ -6,7 +6,7 @@ from pydantic import ValidationError
 
 from models.planner import PlanningError
 from perception.observation import Observation, PartCloud
-from skills.policies.heuristic import HeuristicParams, HeuristicPolicy, finger_fit
+from skills.policies.heuristic import HeuristicParams, HeuristicPolicy, finger_fit, seam_normal
 
 ARMS = ("left", "right")
 
@@ -316,7 +316,6 @@ def _box_surface(lo, hi, n=3000, seed=0) -> np.ndarray:
 
 
 def test_the_seam_direction_is_the_normal_of_where_the_parts_meet_not_the_line_between_their_centroids():
-    from skills.policies.heuristic import seam_normal
     first = _box_surface([-0.05, 0.0, 0.0], [0.0, 0.1, 0.05], seed=1)  # they meet on x = 0, offset along y
     second = _box_surface([0.0, 0.05, 0.0], [0.05, 0.15, 0.05], seed=2)
     centroids = second.mean(axis=0) - first.mean(axis=0)
