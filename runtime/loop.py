@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from runtime.controller import Controller
+from runtime.realtime_priority import fifo_priority
 from runtime.recorder import Recorder
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
@@ -49,7 +50,9 @@ class LoopTiming:
 class ControlLoop:
     def __init__(self, clock_mode: str, controller: Controller, machine: TaskMachine, recorder: Recorder,
                  scene: SceneLogger | None, services: Services, stop: StopFlag, max_sim_time_s: float,
-                 timing: LoopTiming | None = None):
+                 timing: LoopTiming | None = None, realtime_priority: int | None = None):
+        """`realtime_priority`: the loop's thread runs SCHED_FIFO at it under the realtime clock
+        (runtime/realtime_priority.py); None, or the lockstep clock: time-shared."""
         if clock_mode not in ("lockstep", "realtime"):
             raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {clock_mode!r}")
         self.realtime = clock_mode == "realtime"
@@ -62,6 +65,7 @@ class ControlLoop:
         self.max_sim_time_s = max_sim_time_s
         self.period_s = controller.dt
         self.timing = timing or LoopTiming()
+        self.priority = realtime_priority if self.realtime else None
 
     # --- the loop -----------------------------------------------------------------------------------
     def run(self) -> None:
@@ -73,7 +77,8 @@ class ControlLoop:
         t_end = ctl.now + self.max_sim_time_s
         deadline = last_tick = clock()
         try:
-            with _switch_interval(self.period_s / 20 if self.realtime else None):
+            with _switch_interval(self.period_s / 20 if self.realtime else None), \
+                    fifo_priority(self.priority, self._warn):
                 while machine.end is None and ctl.now < t_end:
                     t0 = clock()
                     timing.tick_wall_s.append(t0 - last_tick)
@@ -106,6 +111,10 @@ class ControlLoop:
         finally:
             timing.loop_wall_s = clock() - loop_start
             timing.setpoints_sent = ctl.setpoints_sent
+
+    def _warn(self, text: str) -> None:
+        print(f"warning: {text}", file=sys.stderr)
+        self.recorder.event(text, "WARN")
 
     def _skill_in_lockstep(self) -> None:
         """Resume the skill and wait for its step, waking every period to check faults and timeouts."""

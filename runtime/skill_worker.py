@@ -20,6 +20,7 @@ import threading
 import time
 from pathlib import Path
 
+from runtime.realtime_priority import normal_priority
 from skills.base import Result, Run
 from skills.until import Until
 
@@ -106,6 +107,7 @@ class SkillWorker:
 
     # --- the worker thread ----------------------------------------------------------------------
     def _main(self) -> None:
+        normal_priority()  # started from the control thread: not at its real-time priority
         try:
             while True:
                 self._go.acquire()

@@ -28,6 +28,10 @@ class ControllerConfig(ArmControlConfig):
     # their trajectory) while a skill computes: what real arms need, also runnable on the sim.
     # `auto`: lockstep on the sim, realtime on real arms (RobotConfig.clock resolves it).
     clock: Literal["auto", "lockstep", "realtime"] = "auto"
+    # Under the realtime clock the loop's thread runs SCHED_FIFO at this priority (Linux, 1-99; as libfranka's
+    # loop does), so neither a skill's computation nor another busy process delays a tick; below the RT
+    # kernel's interrupt threads (50). null: time-shared. Where the OS refuses, the run warns and goes on.
+    realtime_priority: Annotated[int, Field(ge=1, le=99)] | None = 40
 
 
 class BackendConfig(Strict):
