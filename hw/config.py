@@ -114,6 +114,11 @@ class ArmControlConfig(Strict):
     # A set point older than this is stale: the backend holds the arm where it is.
     command_timeout_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
     gripper: GripperConfig = GripperConfig()
+    # The thread that keeps the period (the runtime's loop under the realtime clock, a robot bridge's loop) runs
+    # SCHED_FIFO at this priority (Linux, 1-99; as libfranka's own loop), so neither a skill's computation nor
+    # another busy process delays a tick; below an RT kernel's interrupt threads (50). null: time-shared.
+    # Where the OS refuses it, the process warns and goes on time-shared (hw/realtime_priority.py).
+    realtime_priority: Annotated[int, Field(ge=1, le=99)] | None = 40
 
     @field_validator("kp", "kd")
     @classmethod

@@ -115,7 +115,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, on_transition, on_enter,
                               on_worker=controller.grant, realtime=realtime)
         ControlLoop(cfg.clock, controller, machine, recorder, scene, services, stop, cfg.task.max_sim_time_s,
-                    timing, cfg.controller.realtime_priority).run()
+                    timing, cfg.loop_priority).run()
         end = machine.end
         if end is None:
             status, failed_state = "failed", machine.current

@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from runtime.controller import Controller
-from runtime.realtime_priority import fifo_priority
+from hw.realtime_priority import fifo_priority
 from runtime.recorder import Recorder
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
@@ -52,7 +52,7 @@ class ControlLoop:
                  scene: SceneLogger | None, services: Services, stop: StopFlag, max_sim_time_s: float,
                  timing: LoopTiming | None = None, realtime_priority: int | None = None):
         """`realtime_priority`: the loop's thread runs SCHED_FIFO at it under the realtime clock
-        (runtime/realtime_priority.py); None, or the lockstep clock: time-shared."""
+        (hw/realtime_priority.py); None, or the lockstep clock: time-shared."""
         if clock_mode not in ("lockstep", "realtime"):
             raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {clock_mode!r}")
         self.realtime = clock_mode == "realtime"

@@ -20,7 +20,7 @@ import threading
 import time
 from pathlib import Path
 
-from runtime.realtime_priority import normal_priority
+from hw.realtime_priority import normal_priority
 from skills.base import Result, Run
 from skills.until import Until
 

@@ -19,6 +19,7 @@ from hw.franka.keys import BridgeKeys
 from hw.franka.pacing import RobotPaced
 from hw.franka.spec import BridgeSpec
 from hw.franka.watchdog import Watchdog
+from hw.realtime_priority import fifo_priority
 from transport.zenoh_config import service_config
 
 
@@ -35,6 +36,10 @@ def _session(endpoints: list[str]) -> zenoh.Session:
         raise BridgeError(f"cannot listen on {', '.join(endpoints)} (backend.franka.endpoints): {error}") from None
 
 
+def _warn(text: str) -> None:
+    print(f"warning: {text}", file=sys.stderr, flush=True)
+
+
 def serve_arm(spec: BridgeSpec, arm: str, stop: threading.Event, ready: Callable[[str], None] = print) -> None:
     """Bridge arm `arm` to its robot at `backend.franka.hosts.<arm>` with the configured driver."""
     spec.index(arm)
@@ -49,7 +54,8 @@ def serve_arm(spec: BridgeSpec, arm: str, stop: threading.Event, ready: Callable
                                spec.franka.request_timeout_s)
             ready(f"robot bridge '{arm}' ready on {spec.endpoint(arm)} ({info.driver} -> {host})")
             try:
-                run([bridge], RobotPaced(1.0 / spec.control.rate_hz, driver.time), stop)
+                with fifo_priority(spec.control.realtime_priority, _warn):
+                    run([bridge], RobotPaced(1.0 / spec.control.rate_hz, driver.time), stop)
             finally:
                 bridge.close()
     finally:
@@ -81,6 +87,7 @@ def serve_twin(spec: BridgeSpec, stop: threading.Event, ready: Callable[[str], N
                                          spec.franka.request_timeout_s, wake))
             rig.serve_cameras(session, keys)
             ready(f"robot twin ready on {', '.join(endpoints)} (arms {', '.join(spec.arm_names)})")
+            # time-shared: the twin's plant steps in its loop and would take a core from Zenoh's own threads
             run(bridges, rig.pacer, stop, between=rig.between_ticks)
         finally:
             for bridge in bridges:

@@ -28,10 +28,6 @@ class ControllerConfig(ArmControlConfig):
     # their trajectory) while a skill computes: what real arms need, also runnable on the sim.
     # `auto`: lockstep on the sim, realtime on real arms (RobotConfig.clock resolves it).
     clock: Literal["auto", "lockstep", "realtime"] = "auto"
-    # Under the realtime clock the loop's thread runs SCHED_FIFO at this priority (Linux, 1-99; as libfranka's
-    # loop does), so neither a skill's computation nor another busy process delays a tick; below the RT
-    # kernel's interrupt threads (50). null: time-shared. Where the OS refuses, the run warns and goes on.
-    realtime_priority: Annotated[int, Field(ge=1, le=99)] | None = 40
 
 
 class BackendConfig(Strict):
@@ -113,6 +109,16 @@ class RobotConfig(Strict):
         if self.controller.clock != "auto":
             return self.controller.clock
         return "lockstep" if self.backend.kind == "sim" else "realtime"
+
+    @property
+    def loop_priority(self) -> int | None:
+        """The SCHED_FIFO priority of the control loop's thread under the realtime clock:
+        `controller.realtime_priority`, except beside a sim twin that this run launches on its own cores,
+        where the loop stays time-shared: a real-time loop there took CPU from the twin's plant and
+        bridges (benchmarks/bridge.py: command age at the bridge p99 16-34 ms against 10-14 ms)."""
+        if self.backend.kind == "franka" and self.backend.franka.launch == "twin":
+            return None
+        return self.controller.realtime_priority
 
     @property
     def arm_names(self) -> tuple[str, str]:

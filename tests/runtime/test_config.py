@@ -220,6 +220,16 @@ def test_an_assembly_success_criterion_needs_an_object_and_ground_truth(root):
     assert path == "task.success" and "scene.object" in msg
 
 
+def test_the_loop_runs_real_time_except_beside_a_twin_it_launched(robot_yaml):
+    hosts = "backend.franka={hosts: {left: 172.16.0.2, right: 172.16.0.3}}"
+    assert load_config(robot_yaml).loop_priority == 40
+    assert load_config(robot_yaml, ["backend.kind=franka", hosts]).loop_priority == 40
+    assert load_config(robot_yaml, ["backend.kind=franka", "backend.franka.launch=twin"]).loop_priority is None
+    assert load_config(robot_yaml, ["controller.realtime_priority=null"]).loop_priority is None
+    _, path, _ = issue_of(robot_yaml, ["controller.realtime_priority=120"])
+    assert path == "controller.realtime_priority"
+
+
 def test_lockstep_is_refused_on_real_arms(robot_yaml):
     hosts = "backend.franka={hosts: {left: 172.16.0.2, right: 172.16.0.3}}"
     with pytest.raises(ConfigError) as err:

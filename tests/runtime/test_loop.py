@@ -5,9 +5,11 @@ episode twice, bit for bit."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -15,10 +17,12 @@ import numpy as np
 import psutil
 import pytest
 
+from hw.realtime_priority import fifo_allowed
 from runtime.config import load_config
 from runtime.episode import run_episode
 from runtime.recording_reader import load_chunks, scalars
-from tests.fixtures.compute_skill import MOVE_YAML, compute_config
+from skills.base import Result, Run
+from tests.fixtures.compute_skill import MOVE_YAML, Compute, compute_config
 
 pytestmark = pytest.mark.slow
 
@@ -175,3 +179,30 @@ def test_lockstep_gives_the_same_episode_twice(tmp_path):
             sa, _, qa = scalars(traces[0], f"/joints/{arm}/{signal_name}")
             sb, _, qb = scalars(traces[1], f"/joints/{arm}/{signal_name}")
             assert np.array_equal(sa, sb) and np.array_equal(qa, qb), f"{arm} {signal_name} differ"
+
+
+# --- real-time scheduling ---------------------------------------------------------------------------------
+class PolicyProbe(Compute):
+    """Instead of computing, notes the scheduling policy of its own thread and of the loop's (the main)."""
+
+    impl = "policy_probe"
+    seen: dict[str, int] = {}
+
+    def run(self) -> Run:
+        yield
+        PolicyProbe.seen = {"skill": os.sched_getscheduler(0),
+                            "loop": os.sched_getscheduler(threading.main_thread().native_id)}
+        yield
+        return Result.ok("noted")
+
+
+@pytest.mark.skipif(not fifo_allowed(), reason="this user may not use SCHED_FIFO (no rtprio limit)")
+@pytest.mark.parametrize("clock, loop_policy", [("realtime", "SCHED_FIFO"), ("lockstep", "SCHED_OTHER")])
+def test_only_the_realtime_loop_runs_fifo_and_never_the_skill(tmp_path, clock, loop_policy):
+    config = compute_config(tmp_path, seconds=0.0, clock=clock)
+    cfg = load_config(config, ["recording.enabled=false", f"task.states.compute.impl={__name__}:PolicyProbe"])
+    assert threading.current_thread() is threading.main_thread()
+    verdict = run_episode(cfg, tmp_path / "runs").verdict
+    assert verdict.status == "succeeded", verdict.reason
+    assert PolicyProbe.seen == {"skill": os.SCHED_OTHER, "loop": getattr(os, loop_policy)}
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER, "the policy is restored after the run"

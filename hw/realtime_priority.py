@@ -45,6 +45,13 @@ def fifo_priority(priority: int | None, warn: Callable[[str], None]) -> Iterator
         os.sched_setscheduler(0, *previous)
 
 
+def fifo_allowed(priority: int = 1) -> bool:
+    """Whether this process may run a thread under `SCHED_FIFO` at `priority` (tried on the calling
+    thread and undone)."""
+    with fifo_priority(priority, lambda _: None) as allowed:
+        return allowed
+
+
 def normal_priority() -> None:
     """Put the calling thread back under the default time-sharing policy, if it inherited another."""
     if hasattr(os, "sched_setscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
