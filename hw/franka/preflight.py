@@ -14,6 +14,7 @@ from hw.franka.cli import ask
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import ArmReport
 from hw.franka.spec import BridgeSpec
+from hw.realtime_priority import fifo_allowed
 from transport.zenoh_config import client_config
 
 Q0_TOLERANCE_RAD = 0.05  # the episode starts from q0 on the sim: a real arm elsewhere makes another episode
@@ -85,6 +86,17 @@ def _camera_rows(spec: BridgeSpec) -> list[Row]:
     return rows
 
 
+def _priority_row(priority: int | None) -> Row:
+    """Whether the runtime's loop will get its real-time priority on this machine."""
+    what = "runtime loop: scheduling"
+    if priority is None:
+        return Row(what, "time-shared (controller.realtime_priority: null)")
+    if fifo_allowed(priority):
+        return Row(what, f"SCHED_FIFO {priority}")
+    return Row(what, f"SCHED_FIFO {priority} refused", "give this user an rtprio limit (/etc/security/limits.conf: "
+               f"'<user> - rtprio {priority}') or set controller.realtime_priority: null")
+
+
 def preflight(spec: BridgeSpec, say: Callable[[str], None]) -> bool:
     """Print the table; True when nothing is wrong."""
     keys = BridgeKeys(spec.franka.prefix)
@@ -96,7 +108,7 @@ def preflight(spec: BridgeSpec, say: Callable[[str], None]) -> bool:
         for subscriber in subscribers:
             subscriber.undeclare()
         rows = [row for arm in spec.arm_names for row in _arm_rows(spec, arm, list(reports[arm]))]
-    rows += _camera_rows(spec)
+    rows += _camera_rows(spec) + [_priority_row(spec.control.realtime_priority)]
     width = max(len(r.what) for r in rows)
     found = max(len(r.found) for r in rows)
     for r in rows:
