@@ -3,8 +3,8 @@ libfranka asks for its own loop), and the normal policy back for a skill's worke
 
 Why: on a 2-core machine a skill's computation and any other busy process share the cores with the loop,
 and the kernel's time sharing lets either delay a tick by a whole time slice. Measured here with one
-CPU-bound process beside a realtime run whose skill computes in pure Python: tick jitter p99 4.8-5.7 ms
-under time sharing, 0.2-1.1 ms with the loop's thread at `SCHED_FIFO` (`benchmarks/faults.py`).
+CPU-bound process beside a realtime run whose skill computes in pure Python: tick jitter p99 3.1-4.1 ms
+under time sharing, 0.17-0.24 ms with the loop's thread at `SCHED_FIFO` (`benchmarks/faults.py`' jitter run).
 
 A thread started from a `SCHED_FIFO` thread inherits its policy; a skill's worker thread drops it again
 (`normal_priority`), or its seconds of computation would take a core from every time-shared process of

@@ -18,8 +18,8 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-from runtime.controller import Controller
 from hw.realtime_priority import fifo_priority
+from runtime.controller import Controller
 from runtime.recorder import Recorder
 from runtime.scene_log import SceneLogger
 from runtime.services_link import ServiceLost, Services
