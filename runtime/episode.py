@@ -144,7 +144,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             machine.cancel()
         if controller is not None and status != "succeeded":
             try:
-                halt(controller, recorder, scene, stop, realtime=realtime)
+                halt(controller, recorder, scene, stop, realtime=realtime, priority=cfg.loop_priority)
             except Exception:  # noqa: BLE001 - a halt that fails must not hide the verdict
                 recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
         verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,

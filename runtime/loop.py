@@ -165,22 +165,23 @@ def _switch_interval(seconds: float | None):
 
 
 def halt(controller: Controller, recorder: Recorder, scene: SceneLogger | None, stop: StopFlag,
-         realtime: bool) -> None:
+         realtime: bool, priority: int | None = None) -> None:
     """Bring both arms to rest through the trajectory generator (never a jump), recording as we go.
-    Ticks `HALT_S` of robot time, paced by the wall clock in real time; a second stop signal cuts it
-    short."""
+    Ticks `HALT_S` of robot time, paced by the wall clock in real time (at the loop's `priority`, as the
+    loop; a refusal was said when the loop started); a second stop signal cuts it short."""
     controller.halt()
     t_stop = controller.now + HALT_S
     deadline = time.perf_counter()
-    while controller.now < t_stop and not stop.skip_halt:
-        recorder.set_time(controller.ticks, controller.now)
-        controller.update()
-        if scene is not None:
-            scene.tick(controller)
-        controller.step_plant()
-        controller.read()
-        if realtime:
-            deadline = _sleep_until(deadline + controller.dt)
+    with fifo_priority(priority if realtime else None, lambda _: None):
+        while controller.now < t_stop and not stop.skip_halt:
+            recorder.set_time(controller.ticks, controller.now)
+            controller.update()
+            if scene is not None:
+                scene.tick(controller)
+            controller.step_plant()
+            controller.read()
+            if realtime:
+                deadline = _sleep_until(deadline + controller.dt)
 
 
 def _sleep_until(deadline: float) -> float:
