@@ -34,4 +34,3 @@ def test_a_loop_that_cannot_run_real_time_is_a_problem_naming_the_fix(twin, monk
     assert not ok and lines[-1] == "1 problem"
     row = next(line for line in lines if line.startswith("runtime loop: scheduling"))
     assert "refused" in row and "rtprio 40" in row and "controller.realtime_priority: null" in row
-
