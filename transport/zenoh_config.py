@@ -33,3 +33,11 @@ def service_config(endpoint: str) -> zenoh.Config:
 def client_config(endpoints: list[str]) -> zenoh.Config:
     """A client's session (the runtime's): dials every listed service endpoint, listens nowhere."""
     return _base(listen=[], connect=list(endpoints))
+
+
+def control_publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
+    """A publisher for what is sent every control tick (set points, arm states): sent at once rather than
+    batched (`express`), ahead of the other traffic (`REAL_TIME`), and dropped rather than queued when the
+    link is congested (a late set point is worth nothing: the receiver's time-to-live drops it anyway)."""
+    return session.declare_publisher(key, express=True, priority=zenoh.Priority.REAL_TIME,
+                                     congestion_control=zenoh.CongestionControl.DROP)

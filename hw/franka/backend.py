@@ -32,7 +32,7 @@ from hw.franka.spec import BridgeSpec
 from hw.panda import limits
 from hw.types import ArmHealth, ArmState, ContactReading, Frame, GripperCommand, JointCommand
 from transport.rpc import Client
-from transport.zenoh_config import client_config
+from transport.zenoh_config import client_config, control_publisher
 
 SILENT_S = 1.0  # a bridge that published no state for this long is lost (a camera render takes ~0.1 s)
 _STOP_GRACE_S = 5.0
@@ -61,6 +61,7 @@ class FrankaBackend(Backend):
         self._t0 = 0.0
         self._session: zenoh.Session | None = None
         self._entities: list = []
+        self._setpoints: dict[str, zenoh.Publisher] = {}
         self._token = None
         self._child: subprocess.Popen | None = None
         self._child_dir: Path | None = None
@@ -84,6 +85,8 @@ class FrankaBackend(Backend):
         self._session = zenoh.open(client_config([self.spec.endpoint(arm) for arm in self.arms]))
         for arm in self.arms:
             self._entities.append(self._session.declare_subscriber(self._keys.state(arm), self._on_state))
+            self._setpoints[arm] = control_publisher(self._session, self._keys.setpoint(arm))
+            self._entities.append(self._setpoints[arm])
         self._entities.append(self._session.liveliness().declare_subscriber(
             self._keys.all_alive, self._on_alive, history=True))
         if franka.launch == "twin":
@@ -256,7 +259,7 @@ class FrankaBackend(Backend):
         if arm in self._raised:
             return  # a lost or faulted arm takes nothing until it is recovered
         self._seq[arm] += 1
-        self._session.put(self._keys.setpoint(arm), Setpoint(
+        self._setpoints[arm].put(Setpoint(
             self._session_id, self._seq[arm], q, dq, report.time, self.spec.control.command_timeout_s).encode())
 
     def gripper(self, arm: str, cmd: GripperCommand) -> None:

@@ -1,12 +1,12 @@
 """One arm's bridge: the Zenoh side of a driver, ticked by the bridge's control loop.
 
-Every tick (`step`, on the control thread): read the driver, take the set points that came since the
-last tick through the watchdog, send the driver its target, publish the arm's state. Between ticks a
-set point is applied as soon as it arrives (`apply_arrivals`: through the watchdog to the driver, then
-the state is published again, the same tick's reading with the new `applied_seq`), so a set point waits
-for no tick: the runtime sees it applied one Zenoh round trip after sending it. Zenoh's callbacks only
-queue what arrives and wake the control thread; recovery and info queries are answered on the control
-thread too, so the driver and the watchdog are only ever touched by that thread."""
+Every tick (`step`, on the control thread): read the driver, send it the watchdog's target, publish the
+arm's state. A set point is applied the moment it arrives, on the Zenoh thread that delivers it
+(`_on_setpoint`: through the watchdog to the driver, then the state is published again, the tick's
+reading with the new `applied_seq`), so a set point waits for no tick and no thread hand-off: the runtime
+sees it applied one Zenoh round trip after sending it. The driver and the watchdog are touched under the
+bridge's lock only, by the tick and by that callback; a set point that arrives during a tick waits for it.
+Gripper requests, recovery and info queries are served at the next tick, on the control thread."""
 from __future__ import annotations
 
 import threading
@@ -23,24 +23,22 @@ from hw.franka.watchdog import Watchdog
 from hw.loop_calls import LoopCalls
 from transport.codec import CodecError
 from transport.rpc import encode_error
+from transport.zenoh_config import control_publisher
 
-_INBOX = 64  # set points kept between two ticks (the runtime sends one per tick)
 # A stopped user stop (the e-stop button) must be released by a person; recovery never overrides it.
 _UNRECOVERABLE_MODES = ("UserStopped",)
 
 
 class ArmBridge:
     def __init__(self, arm: str, driver: ArmDriver, info: DriverInfo, watchdog: Watchdog,
-                 session: zenoh.Session, keys: BridgeKeys, reply_timeout_s: float = 5.0,
-                 wake: threading.Event | None = None) -> None:
-        """`wake` is set whenever a set point arrives (one event for every bridge of a loop)."""
+                 session: zenoh.Session, keys: BridgeKeys, reply_timeout_s: float = 5.0) -> None:
         self.arm = arm
-        self.wake = wake or threading.Event()
+        self._lock = threading.Lock()
         self.driver = driver
         self.info = info
         self.watchdog = watchdog
         self._reply_timeout_s = reply_timeout_s
-        self._inbox: deque[bytes] = deque(maxlen=_INBOX)
+        self._closed = False
         self._gripper: deque[bytes] = deque(maxlen=1)
         self._gripper_seq = -1
         self._requests: LoopCalls[dict] = LoopCalls()  # the queries, answered on the control thread
@@ -48,7 +46,7 @@ class ArmBridge:
         self.ticks = 0
         self.malformed = 0
         self.reading: Reading = driver.read()
-        self._publisher = session.declare_publisher(keys.state(arm))
+        self._publisher = control_publisher(session, keys.state(arm))
         self._subscribers = [
             session.declare_subscriber(keys.setpoint(arm), self._on_setpoint),
             session.declare_subscriber(keys.gripper(arm), lambda s: self._gripper.append(s.payload.to_bytes())),
@@ -62,8 +60,23 @@ class ArmBridge:
 
     # -- Zenoh callbacks (Zenoh's threads) ----------------------------------------------------------
     def _on_setpoint(self, sample: zenoh.Sample) -> None:
-        self._inbox.append(sample.payload.to_bytes())
-        self.wake.set()
+        """Apply a set point at once (on the tick's reading) and publish the state with it applied."""
+        try:
+            setpoint = Setpoint.decode(sample.payload.to_bytes())
+        except CodecError:
+            setpoint = None
+        with self._lock:
+            if self._closed:
+                return
+            if setpoint is None:
+                self.malformed += 1
+                return
+            wd = self.watchdog
+            seq, faults = wd.applied_seq, wd.faults
+            wd.offer(setpoint, self.reading.time, self.reading.q)
+            if wd.applied_seq != seq or wd.faults != faults:
+                self._command()
+                self._publish()
 
     def _on_runtime(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -83,7 +96,11 @@ class ArmBridge:
 
     # -- the control thread ---------------------------------------------------------------------------
     def step(self) -> None:
-        """One tick: read, filter the set points, command, publish."""
+        """One tick: read, command, publish, serve the gripper and the queries."""
+        with self._lock:
+            self._step()
+
+    def _step(self) -> None:
         wd = self.watchdog
         try:
             self.reading = self.driver.read()
@@ -92,32 +109,11 @@ class ArmBridge:
         except DriverFault as fault:
             wd.fault(fault.names, fault.detail, self.reading.q)
         wd.runtime_alive = bool(self._runtime_tokens)
-        self._take_setpoints()
         self._take_gripper()
         self._command()
         self._publish()
         self._requests.serve()
         self.ticks += 1
-
-    def apply_arrivals(self) -> None:
-        """Between ticks: apply the set points that arrived since (on the tick's reading), publish the
-        state again with them applied. Nothing to do when none came."""
-        if not self._inbox:
-            return
-        if self._take_setpoints():
-            self._command()
-            self._publish()
-
-    def _take_setpoints(self) -> bool:
-        """Offer the queued set points to the watchdog; True when one was taken (or one faulted the arm)."""
-        wd, now, q = self.watchdog, self.reading.time, self.reading.q
-        seq, faults = wd.applied_seq, wd.faults
-        while self._inbox:
-            try:
-                wd.offer(Setpoint.decode(self._inbox.popleft()), now, q)
-            except CodecError:
-                self.malformed += 1
-        return wd.applied_seq != seq or wd.faults != faults
 
     def _command(self) -> None:
         wd, now, q = self.watchdog, self.reading.time, self.reading.q
@@ -173,8 +169,10 @@ class ArmBridge:
         self._token.undeclare()
         for entity in (*self._queryables, *self._subscribers):
             entity.undeclare()
-        self._publisher.undeclare()
-        self.driver.stop()
+        with self._lock:
+            self._closed = True
+            self._publisher.undeclare()
+            self.driver.stop()
 
 
 class Pacer(Protocol):
@@ -187,19 +185,14 @@ class Pacer(Protocol):
 
 def run(bridges: Sequence[ArmBridge], pace: Pacer, stop: threading.Event,
         between: Callable[[], None] = lambda: None) -> None:
-    """The bridges' control loop until `stop`: step every arm, apply set points as they arrive until the
-    next tick is due, then run `between` (the twin renders and steps its plant there, with the set points
-    just applied, so that the bridge is idle, and a set point is applied at once, while the runtime
-    answers a state). The bridges share one wake event."""
-    wake = bridges[0].wake if bridges else threading.Event()
-    assert all(b.wake is wake for b in bridges), "the bridges of one loop share one wake event"
+    """The bridges' control loop until `stop`: step every arm, wait for the next tick (set points are
+    applied meanwhile, as they arrive), then run `between` (the twin renders and steps its plant there,
+    with the set points just applied). `between` runs beside the set points' callbacks, so it must not
+    touch a bridge's driver: the twin's drivers keep their targets for it (hw/franka/twin.py)."""
     while not stop.is_set():
         pace.advance()
         for bridge in bridges:
             bridge.step()
         while (left := pace.remaining()) > 0 and not stop.is_set():
-            if wake.wait(left):
-                wake.clear()
-                for bridge in bridges:
-                    bridge.apply_arrivals()
+            stop.wait(left)
         between()

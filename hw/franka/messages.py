@@ -1,4 +1,6 @@
-"""What the runtime and the bridges send each other, in the project's codec (transport/codec.py).
+"""What the runtime and the bridges send each other, in the project's codecs: the set points and states
+in a fixed binary layout (transport/packed.py), the rest in the JSON codec (transport/codec.py); both are
+described in docs/messages.md.
 
 Times are on the robot's clock (the bridge's driver; sim time on the twin): the runtime stamps each set
 point with the robot time of the newest state it had, so the bridge measures a command's age on its own
@@ -11,9 +13,17 @@ import numpy as np
 
 from hw.types import CameraIntrinsics, Frame
 from transport import fields
-from transport.codec import decode, encode
+from transport.codec import CodecError, decode, encode
+from transport.packed import Layout
 
 SETPOINT, STATE, GRIPPER, FRAME, REPLY = "robot.setpoint", "robot.state", "robot.gripper", "robot.frame", "robot.reply"
+# Sent every tick, both ways: a fixed binary layout (transport/packed.py) keeps them to microseconds.
+_SETPOINT = Layout(SETPOINT, [("seq", "i8"), ("stamp", "f8"), ("ttl_s", "f8"), ("q", "f8[7]"), ("dq", "f8[7]"),
+                              ("session", "str")])
+_STATE = Layout(STATE, [
+    ("tick", "i8"), ("time", "f8"), ("q", "f8[7]"), ("dq", "f8[7]"), ("tau_ext", "f8[7]"), ("gripper_width", "f8"),
+    ("gripper_speed", "f8"), ("applied_seq", "i8"), ("command_age_s", "f8?"), ("stale", "bool"), ("arm", "str"),
+    ("faults", "str[]"), ("fault_detail", "str"), ("mode", "str")])
 
 
 @dataclass(frozen=True)
@@ -29,16 +39,15 @@ class Setpoint:
     ttl_s: float
 
     def encode(self) -> bytes:
-        return encode(SETPOINT, {"session": self.session, "seq": self.seq, "q": self.q, "dq": self.dq,
+        return _SETPOINT.encode({"session": self.session, "seq": self.seq, "q": self.q, "dq": self.dq,
                                  "stamp": self.stamp, "ttl_s": self.ttl_s})
 
     @classmethod
     def decode(cls, data: bytes) -> Setpoint:
-        body = decode(data, SETPOINT).body
-        return cls(fields.string(body, "session", ""), int(fields.number(body, "seq", "")),
-                   np.array(fields.array(body, "q", "", kind="f", shape=(7,)), dtype=float),
-                   np.array(fields.array(body, "dq", "", kind="f", shape=(7,)), dtype=float),
-                   fields.number(body, "stamp", ""), fields.number(body, "ttl_s", ""))
+        b = _SETPOINT.decode(data)
+        if not b["session"]:
+            raise CodecError("session", "must be a non-empty string")
+        return cls(b["session"], b["seq"], b["q"], b["dq"], b["stamp"], b["ttl_s"])
 
 
 @dataclass(frozen=True)
@@ -84,24 +93,20 @@ class ArmReport:
     mode: str
 
     def encode(self) -> bytes:
-        return encode(STATE, {
-            "arm": self.arm, "tick": self.tick, "time": self.time, "q": self.q, "dq": self.dq, "tau_ext": self.tau_ext,
+        return _STATE.encode({
+            "tick": self.tick, "time": self.time, "q": self.q, "dq": self.dq, "tau_ext": self.tau_ext,
             "gripper_width": self.gripper_width, "gripper_speed": self.gripper_speed, "applied_seq": self.applied_seq,
-            "command_age_s": self.command_age_s, "stale": self.stale, "faults": list(self.faults),
+            "command_age_s": self.command_age_s, "stale": self.stale, "arm": self.arm, "faults": self.faults,
             "fault_detail": self.fault_detail, "mode": self.mode})
 
     @classmethod
     def decode(cls, data: bytes) -> ArmReport:
-        b = decode(data, STATE).body
-        age = fields.value(b, "command_age_s", "")
-        return cls(fields.string(b, "arm", ""), int(fields.number(b, "tick", "")), fields.number(b, "time", ""),
-                   np.array(fields.array(b, "q", "", kind="f", shape=(7,)), dtype=float),
-                   np.array(fields.array(b, "dq", "", kind="f", shape=(7,)), dtype=float),
-                   np.array(fields.array(b, "tau_ext", "", kind="f", shape=(7,)), dtype=float),
-                   fields.number(b, "gripper_width", ""), fields.number(b, "gripper_speed", ""),
-                   int(fields.number(b, "applied_seq", "")), None if age is None else float(age),
-                   bool(fields.value(b, "stale", "")), tuple(str(f) for f in fields.value(b, "faults", "")),
-                   str(fields.value(b, "fault_detail", "")), fields.string(b, "mode", ""))
+        b = _STATE.decode(data)
+        if not b["arm"]:
+            raise CodecError("arm", "must be a non-empty string")
+        return cls(b["arm"], b["tick"], b["time"], b["q"], b["dq"], b["tau_ext"], b["gripper_width"],
+                   b["gripper_speed"], b["applied_seq"], b["command_age_s"], b["stale"], b["faults"],
+                   b["fault_detail"], b["mode"])
 
 
 def encode_reply(body: dict) -> bytes:

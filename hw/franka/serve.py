@@ -64,7 +64,7 @@ def serve_arm(spec: BridgeSpec, arm: str, stop: threading.Event, ready: Callable
 
 def serve_twin(spec: BridgeSpec, stop: threading.Event, ready: Callable[[str], None] = print) -> None:
     """Every arm's bridge over one Drake plant (hw/franka/twin.py)."""
-    from hw.franka.twin import TwinArmDriver, TwinRig
+    from hw.franka.twin import TwinRig
     from hw.sim.backend import SimBackend
 
     pieces = None
@@ -79,12 +79,11 @@ def serve_twin(spec: BridgeSpec, stop: threading.Event, ready: Callable[[str], N
     endpoints = [spec.endpoint(arm) for arm in spec.arm_names]
     with _session(endpoints) as session:
         bridges = []
-        wake = threading.Event()
         try:
             for arm in spec.arm_names:
-                driver = TwinArmDriver(rig, arm)
+                driver = rig.driver(arm)
                 bridges.append(ArmBridge(arm, driver, driver.start(), Watchdog(spec.guards()), session, keys,
-                                         spec.franka.request_timeout_s, wake))
+                                         spec.franka.request_timeout_s))
             rig.serve_cameras(session, keys)
             ready(f"robot twin ready on {', '.join(endpoints)} (arms {', '.join(spec.arm_names)})")
             # time-shared: the twin's plant steps in its loop and would take a core from Zenoh's own threads

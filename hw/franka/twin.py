@@ -5,7 +5,9 @@ so one twin process serves every arm's bridge keys, each arm behind its own `Arm
 exactly as on a robot PC; only the driver differs. The plant steps one control period per tick, paced
 by the wall clock, and is the robot's clock (`time`). Camera frames are rendered on the twin's control
 thread, between ticks (VTK's GL context belongs to the thread that made it): the plant waits for a
-render as the runtime's loop does for the frame."""
+render as the runtime's loop does for the frame. The arms' drivers keep the targets the bridges send them
+and hand them to the plant as it steps (on the control thread), so a set point's callback never touches
+the plant while it steps."""
 from __future__ import annotations
 
 import numpy as np
@@ -30,6 +32,12 @@ class TwinRig:
         self._reply_timeout_s = reply_timeout_s
         self._renders: LoopCalls[bytes] = LoopCalls()
         self._queryables: list[zenoh.Queryable] = []
+        self._drivers: list[TwinArmDriver] = []
+
+    def driver(self, arm: str) -> TwinArmDriver:
+        """Arm `arm` of the plant, as a bridge's driver."""
+        self._drivers.append(TwinArmDriver(self, arm))
+        return self._drivers[-1]
 
     def serve_cameras(self, session: zenoh.Session, keys: BridgeKeys) -> None:
         for camera in self.sim.cameras():
@@ -47,8 +55,10 @@ class TwinRig:
         return on_query
 
     def between_ticks(self) -> None:
-        """At the end of a period (after the set points that came during it were applied): render the
-        frames asked for, step the plant one period; the next tick reads it."""
+        """At the end of a period (after the set points that came during it were applied): hand the plant
+        the arms' targets, render the frames asked for, step the plant one period; the next tick reads it."""
+        for driver in self._drivers:
+            driver.hand_over()
         self._renders.serve()
         self.sim.wait_tick()
 
@@ -64,6 +74,7 @@ class TwinArmDriver(ArmDriver):
 
     def __init__(self, rig: TwinRig, arm: str) -> None:
         self._sim, self._arm = rig.sim, arm
+        self._target: JointCommand | None = None
 
     def start(self) -> DriverInfo:
         import pydrake
@@ -78,7 +89,14 @@ class TwinArmDriver(ArmDriver):
                        gripper_width=state.gripper_width, gripper_speed=state.gripper_speed, mode="Move", errors=())
 
     def command(self, q: np.ndarray, dq: np.ndarray) -> None:
-        self._sim.command(self._arm, JointCommand(q, dq))
+        """Kept for the plant's next step (any thread: one reference assignment)."""
+        self._target = JointCommand(q, dq)
+
+    def hand_over(self) -> None:
+        """The newest target to the plant (the control thread, before it steps)."""
+        target, self._target = self._target, None
+        if target is not None:
+            self._sim.command(self._arm, target)
 
     def gripper(self, width: float, speed: float, max_force: float) -> None:
         self._sim.gripper(self._arm, GripperCommand(width, max_force))

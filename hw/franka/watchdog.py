@@ -22,6 +22,10 @@ import numpy as np
 
 from hw.franka.messages import Setpoint
 
+# A fault's description travels in every state the bridge publishes: long enough for the reflexes' own
+# words, bounded whatever a driver raises.
+MAX_DETAIL_CHARS = 2000
+
 
 @dataclass(frozen=True)
 class Guards:
@@ -125,7 +129,8 @@ class Watchdog:
     def fault(self, names: tuple[str, ...], detail: str, q_measured: np.ndarray) -> None:
         """Latch `names` (a guard's, or the reflexes the driver reported): hold where the arm is."""
         self.faults = tuple(dict.fromkeys(self.faults + names))
-        self.fault_detail = "; ".join(filter(None, [self.fault_detail, detail]))
+        if detail not in self.fault_detail:  # a driver raises the same fault at every tick until recovery
+            self.fault_detail = "; ".join(filter(None, [self.fault_detail, detail]))[:MAX_DETAIL_CHARS]
         self._applied = self._last_q = None
         self._hold_q = np.array(q_measured, dtype=float)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hw.franka.messages import Setpoint
-from hw.franka.watchdog import Guards, Watchdog
+from hw.franka.watchdog import MAX_DETAIL_CHARS, Guards, Watchdog
 from hw.panda import limits as panda
 
 Q0 = panda.Q_READY.copy()
@@ -101,6 +101,15 @@ def test_a_reflex_latches_until_an_explicit_recovery(wd, arm):
     assert np.allclose(wd.target(arm.time, arm.q).q, Q0 + 0.003)
     assert wd.offer(sp(1, arm.time), arm.time, arm.q) is None  # the same runtime streams on
     assert not wd.target(arm.time, arm.q).holding
+
+
+def test_a_fault_raised_at_every_tick_is_described_once_and_bounded(wd, arm):
+    for _ in range(500):  # a driver raises its reflex again at every tick until recovery
+        wd.fault(("control_exception",), "libfranka: motion aborted by reflex! " + "x" * 100, arm.q)
+    assert wd.faults == ("control_exception",)
+    assert wd.fault_detail == "libfranka: motion aborted by reflex! " + "x" * 100
+    wd.fault(("joint_limit",), "y" * 10 * MAX_DETAIL_CHARS, arm.q)
+    assert wd.faults == ("control_exception", "joint_limit") and len(wd.fault_detail) == MAX_DETAIL_CHARS
 
 
 def test_without_the_runtimes_liveliness_the_arm_holds(wd, arm):
