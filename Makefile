@@ -17,8 +17,9 @@ $(STAMP): pyproject.toml scripts/setup.sh
 run: setup
 	$(BIN)/runtime run robot.yaml
 
+# Two worker processes, each running whole test modules (the module- and session-wide fixtures stay shared).
 test: setup
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile tests
 
 # The learned policy from scratch: objects -> disassembly pairs -> collected episodes -> both networks -> models/weights.
 # The defaults are the recipe of the shipped checkpoint (README, "The shipped checkpoint").
