@@ -136,9 +136,41 @@ def shortfall(m: AssemblyMetrics, criterion: str) -> str:
     return "; ".join(why)
 
 
+class PushContacts:
+    """What first touched what it should not (`contact_problems`) while an `assemble` state ran, by ground
+    truth: where a push stops short, a hand in the other piece's way, which has often let go of it again by
+    the time the state ends. `tick` samples every `every` ticks, on the control thread, while no skill step
+    runs (a skill's thread may read the same plant); `enter` starts each state (the last assemble counts)."""
+
+    def __init__(self, truth: GroundTruth | None, task, every: int) -> None:
+        """`task`: the episode's TaskState (its `asset`, and `parts`: arm -> piece as the skills settle it)."""
+        self.truth, self.task, self.every = truth, task, max(1, every)
+        self.active = False
+        self.first: dict | None = None  # {"time", "contacts", "delta_p_m"}: the first bad contact seen
+        self._ticks = 0
+
+    def enter(self, skill: str) -> None:
+        asset = self.task.asset
+        self.active = skill == "assemble" and self.truth is not None and asset is not None and len(asset.pieces) >= 2
+        if self.active:
+            self.first, self._ticks = None, 0
+
+    def tick(self, now: float, skill_busy: bool) -> None:
+        self._ticks += 1
+        parts = self.task.parts
+        if not self.active or self.first is not None or skill_busy or self._ticks % self.every or len(parts) < 2:
+            return
+        bad, _ = contact_problems(self.truth.contacts(), parts)
+        if bad:
+            poses = self.truth.object_poses()
+            a, b = list(parts.values())[:2]
+            self.first = {"time": round(now, 3), "contacts": bad, "delta_p_m": pose_error(poses[a], poses[b])[0]}
+
+
 def judge(verdict, m: AssemblyMetrics | None, cfg) -> None:
     """Hold a verdict that says `succeeded` to the task's success criterion (`task.success`): unless the
-    object is assembled by it, the run failed, in the last state, with the reason saying how far off it is.
+    object is assembled by it, the run failed, in the last state, with the reason saying how far off it is
+    (and what first met what during the push, `verdict.push_contact`, where the end no longer shows it).
     Without metrics (no ground truth, as on real arms) the reason says the criterion was not measured."""
     criterion = cfg.task.success
     if verdict.status != "succeeded" or criterion == "done":
@@ -153,3 +185,9 @@ def judge(verdict, m: AssemblyMetrics | None, cfg) -> None:
     verdict.status, verdict.failed_state = "failed", last
     verdict.failed_phase = cfg.task.states[last].skill if last in cfg.task.states else None
     verdict.reason = f"not assembled ({criterion}) after {last}: {why}"
+    touched = verdict.push_contact or {}
+    gone = [c for c in touched.get("contacts", []) if c not in m.bad_contacts]
+    if gone:
+        verdict.reason += (f"; during the push, at {touched['time']:.2f} s with the pieces "
+                           f"{touched['delta_p_m'] * 100:.1f} cm apart: " + ", ".join(
+                               describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in gone))

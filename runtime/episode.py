@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 import yaml
 
-from runtime.assembly_metrics import fill_verdict, judge
+from runtime.assembly_metrics import PushContacts, fill_verdict, judge
 from runtime.config.schema import RobotConfig, StateConfig
 from runtime.controller import Controller
 from runtime.kinematics import Kinematics
@@ -33,6 +33,7 @@ from skills.context import SkillContext
 from skills.ports import IkTolerance
 from skills.task_state import TaskState
 
+PUSH_SAMPLE_HZ = 50.0  # how often the truth's contacts are read while an `assemble` state runs (PushContacts)
 
 @dataclass
 class EpisodeResult:
@@ -64,7 +65,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
     recorder = Recorder(rrd, cfg.recording.application_id, recording_id, cfg.arm_names,
                         [c.name for c in cfg.scene.cameras])
     status, failed_state, reason = "error", None, ""
-    backend = controller = machine = scene = None
+    backend = controller = machine = scene = push = None
     ctx = None
     services = Services(cfg, config_path, run_dir, recording_id if rrd else None)
     stop = stop or StopFlag()
@@ -97,9 +98,11 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
             return cls(st.params, ctx.for_skill(cls, attempt))
 
         task_log = TaskLog(recorder, list(cfg.task.states))
+        push = PushContacts(backend.truth(), ctx.task, every=max(1, round(cfg.controller.rate_hz / PUSH_SAMPLE_HZ)))
 
         def on_enter(name: str, attempt: int) -> None:
             task_log.enter(name, attempt)
+            push.enter(cfg.task.states[name].skill)
             provisional = episode_verdict("running", None, f"in {name}" + (f" (retry {attempt})" if attempt else ""),
                                           backend, controller, machine, run_dir, cfg, time.perf_counter() - wall0)
             provisional.current_state = name
@@ -115,7 +118,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
         machine = TaskMachine(cfg.task, make_skill, lambda: controller.now, on_transition, on_enter,
                               on_worker=controller.grant, realtime=realtime)
         ControlLoop(cfg.clock, controller, machine, recorder, scene, services, stop, cfg.task.max_sim_time_s,
-                    timing, cfg.loop_priority).run()
+                    timing, cfg.loop_priority, observers=[push.tick]).run()
         end = machine.end
         if end is None:
             status, failed_state = "failed", machine.current
@@ -149,6 +152,7 @@ def run_episode(cfg: RobotConfig, out_dir: Path, run_dir: Path | None = None,
                 recorder.event("halting the arms failed:\n" + traceback.format_exc(), "ERROR")
         verdict = episode_verdict(status, failed_state, reason, backend, controller, machine, run_dir, cfg,
                                   time.perf_counter() - wall0)
+        verdict.push_contact = push.first if push is not None else None
         if backend is not None and ctx is not None:  # the assembly verdict: runtime/assembly_metrics.py
             try:
                 judge(verdict, fill_verdict(verdict, backend.truth(), ctx.task.asset, cfg, ctx.task.parts), cfg)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -50,9 +51,11 @@ class LoopTiming:
 class ControlLoop:
     def __init__(self, clock_mode: str, controller: Controller, machine: TaskMachine, recorder: Recorder,
                  scene: SceneLogger | None, services: Services, stop: StopFlag, max_sim_time_s: float,
-                 timing: LoopTiming | None = None, realtime_priority: int | None = None):
+                 timing: LoopTiming | None = None, realtime_priority: int | None = None,
+                 observers: Sequence[Callable[[float, bool], None]] = ()):
         """`realtime_priority`: the loop's thread runs SCHED_FIFO at it under the realtime clock
-        (hw/realtime_priority.py); None, or the lockstep clock: time-shared."""
+        (hw/realtime_priority.py); None, or the lockstep clock: time-shared. `observers`: called every tick
+        after the plant's step, on the control thread, with the robot time and whether a skill step runs."""
         if clock_mode not in ("lockstep", "realtime"):
             raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {clock_mode!r}")
         self.realtime = clock_mode == "realtime"
@@ -66,6 +69,7 @@ class ControlLoop:
         self.period_s = controller.dt
         self.timing = timing or LoopTiming()
         self.priority = realtime_priority if self.realtime else None
+        self.observers = tuple(observers)
 
     # --- the loop -----------------------------------------------------------------------------------
     def run(self) -> None:
@@ -101,6 +105,8 @@ class ControlLoop:
                     ctl.step_plant()
                     t3 = clock()
                     ctl.read()
+                    for observe in self.observers:
+                        observe(ctl.now, machine.busy)
                     t4 = clock()
                     timing.skill_s.append(te - ts)
                     timing.control_s.append((ts - t0) + (t1 - te) + (t4 - t3))

@@ -27,6 +27,9 @@ class Verdict:
     delta_p_m: float | None = None
     delta_q_deg: float | None = None
     bad_contacts: list[str] = field(default_factory=list)
+    # The first bad contact while the last `assemble` state ran (assembly_metrics.PushContacts): {"time",
+    # "contacts", "delta_p_m"}; where the push stopped short, a hand in the other piece's way shows here.
+    push_contact: dict | None = None
     success_paper: bool | None = None
     success_strict: bool | None = None
     failed_phase: str | None = None

@@ -3,13 +3,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
 from hw.backend import Contact, GroundTruth
-from runtime.assembly_metrics import AssemblyMetrics, assembly_metrics, contact_problems, judge, object_size
+from runtime.assembly_metrics import (AssemblyMetrics, assembly_metrics, PushContacts, contact_problems, judge,
+                                      object_size)
 from skills.geometry import pose_error as relative_error
 
 PARTS = {"left": "piece_0", "right": "piece_1"}
@@ -153,3 +155,44 @@ def test_a_failed_run_keeps_its_own_reason():
     v.reason = "no grasp"
     judge(v, AssemblyMetrics(0.3, 80.0, [], object_size_m=0.19), _cfg("assembled_paper"))
     assert v.reason == "no grasp"
+
+
+def test_what_met_during_the_push_is_named_where_the_end_no_longer_shows_it():
+    """Heuristic seed 2 (Bowl): the push stopped with left's hand on piece_1, which the hand then left; the
+    pieces ended 12.2 cm apart with no bad contact."""
+    truth = _KnownTruth({"piece_0": _pose(), "piece_1": _pose(xyz=(0, 0.123, 0))},
+                        [Contact("left/panda_leftfinger", "piece_0", 30.0)])
+    task = SimpleNamespace(asset=_asset(), parts={})
+    push = PushContacts(truth, task, every=2)
+    push.enter("assemble")
+    push.tick(13.0, False)  # the parts are not settled yet: nothing is judged
+    task.parts = dict(PARTS)
+    for t in (13.1, 13.2):
+        push.tick(t, False)
+    assert push.first is None  # its own piece only
+    truth._contacts = [*truth._contacts, Contact("left/panda_hand", "piece_1", 8.3)]
+    push.tick(13.26, True)  # a skill step runs: not read
+    push.tick(13.27, False)
+    push.tick(13.28, False)  # every second tick
+    assert push.first == {"time": 13.28, "contacts": ["left:left/panda_hand-piece_1"], "delta_p_m": 0.123}
+    truth._contacts = truth._contacts[:1]
+    push.tick(13.3, False)
+    assert push.first["time"] == 13.28  # the first one stays
+
+    v = _verdict()
+    v.push_contact = push.first
+    judge(v, AssemblyMetrics(0.122, 6.2, [], object_size_m=0.19), _cfg("assembled_paper"))
+    assert v.status == "failed" and "12.2 cm / 6.2 deg apart" in v.reason
+    assert v.reason.endswith("; during the push, at 13.28 s with the pieces 12.3 cm apart: left/panda_hand on piece_1")
+    still = _verdict()  # still touching at the end: named once, as a bad contact
+    still.push_contact = push.first
+    judge(still, AssemblyMetrics(0.122, 6.2, push.first["contacts"], object_size_m=0.19), _cfg("assembled_paper"))
+    assert "bad contact: left/panda_hand on piece_1" in still.reason and "during the push" not in still.reason
+
+    push.enter("assemble")  # a new attempt starts afresh
+    assert push.first is None
+    push.enter("align")
+    truth._contacts = [*truth._contacts, Contact("left/panda_hand", "piece_1", 8.3)]
+    push.tick(20.0, False)
+    push.tick(20.1, False)
+    assert push.first is None  # only while assembling
