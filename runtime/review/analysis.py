@@ -81,7 +81,7 @@ def review(run: Run) -> Review:
     failure = find_failure(run, timeline)
     assembly = None
     if v.get("delta_p_m") is not None:
-        assembly = {k: v.get(k) for k in ("delta_p_m", "delta_q_deg", "bad_contacts", "success_paper",
+        assembly = {k: v.get(k) for k in ("delta_p_m", "delta_q_deg", "bad_contacts", "push_contact", "success_paper",
                                           "success_strict")}
     criterion = (run.config or {}).get("task", {}).get("success")
     warnings = [e for e in run.events if e.level in WARNING_LEVELS and e.entity not in STATE_ENTITIES]

@@ -27,3 +27,17 @@ def test_json_is_one_object_matching_the_verdict(align_failure, capsys):
     assert out["status"] == verdict["status"] and out["failure"]["state"] == verdict["failed_state"] == "align"
     misses = out["failure"]["evidence"]["signals"]["target_misses"]
     assert set(misses) == {"left", "right"} and all(misses.values())
+
+
+def test_the_first_bad_contact_during_the_push_is_a_line_of_its_own():
+    from runtime.review.analysis import Review
+    from runtime.review.layout import render
+
+    assembly = {"delta_p_m": 0.122, "delta_q_deg": 6.2, "bad_contacts": [], "success_paper": False,
+                "success_strict": False,
+                "push_contact": {"time": 13.28, "contacts": ["left:left/panda_hand-piece_1"], "delta_p_m": 0.122}}
+    r = Review(rrd="x.rrd", run_dir=".", seed=2, status="failed", reason="not assembled", criterion="assembled_paper",
+               sim_time=13.6, wall_time=31.9, assembly=assembly, timeline=[], failure=None, moments=[])
+    text = render(r)
+    assert "first bad contact during the push: left:left/panda_hand-piece_1 at 13.28 s, the pieces 12.2 cm apart" in text
+    assert "during the push" not in render(Review(**{**r.__dict__, "assembly": {**assembly, "push_contact": None}}))
