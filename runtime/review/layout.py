@@ -20,8 +20,8 @@ def render(r: Review) -> str:
         lines.append(f"  assembled by the paper's metric: {yes[a['success_paper']]}, strictly: {yes[a['success_strict']]}"
                      + (f" (the run's criterion: {r.criterion})" if r.criterion else ""))
         if push := a.get("push_contact"):
-            lines.append(clip(f"  first bad contact during the push: {', '.join(push['contacts'])} at {push['time']:.2f} s, "
-                              f"the pieces {push['delta_p_m'] * 100:.1f} cm apart"))
+            lines.append(clip(f"  first bad contact during the push: {', '.join(push['contacts'])} at "
+                              f"{push['time']:.2f} s, the pieces {push['delta_p_m'] * 100:.1f} cm apart"))
     lines += ["", "timeline:", f"  {'state':<12}{'try':>4}{'start':>9}{'end':>9}{'took':>8}  {'outcome':<12}{'next':<10}reason"]
     for s in r.timeline:
         lines.append(clip(f"  {s.state:<12}{s.attempt + 1:>4}{s.start:>8.2f}s{s.end:>8.2f}s{s.duration:>7.2f}s  "

@@ -71,7 +71,8 @@ def test_a_truncated_payload_names_where_it_ends(cut, field, problem):
 
 def test_the_wrong_magic_version_kind_or_trailing_bytes_are_refused():
     good = LAYOUT.encode(VALUES)
-    cases = [(b"BIAS" + good[4:], "payload", "not a packed"), (good[:4] + b"\x02\x00" + good[6:], "version", "version 2"),
+    cases = [(b"BIAS" + good[4:], "payload", "not a packed"),
+             (good[:4] + b"\x02\x00" + good[6:], "version", "version 2"),
              (Layout("test.other", LAYOUT.fields).encode(VALUES), "kind", "got 'test.other'"),
              (good + b"\0", "payload", "1 bytes follow")]
     for data, field, problem in cases:

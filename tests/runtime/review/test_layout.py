@@ -39,5 +39,6 @@ def test_the_first_bad_contact_during_the_push_is_a_line_of_its_own():
     r = Review(rrd="x.rrd", run_dir=".", seed=2, status="failed", reason="not assembled", criterion="assembled_paper",
                sim_time=13.6, wall_time=31.9, assembly=assembly, timeline=[], failure=None, moments=[])
     text = render(r)
-    assert "first bad contact during the push: left:left/panda_hand-piece_1 at 13.28 s, the pieces 12.2 cm apart" in text
+    assert ("first bad contact during the push: left:left/panda_hand-piece_1 at 13.28 s, the pieces 12.2 cm apart"
+            in text)
     assert "during the push" not in render(Review(**{**r.__dict__, "assembly": {**assembly, "push_contact": None}}))
