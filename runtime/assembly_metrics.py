@@ -120,6 +120,11 @@ def describe_contact(contact: str) -> str:
     return f"{link} on {other}"
 
 
+def describe_contacts(contacts: list[str]) -> str:
+    """`contact_problems`' entries in words: a hand on a piece (`describe_contact`), or two robots touching."""
+    return ", ".join(describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in contacts)
+
+
 def shortfall(m: AssemblyMetrics, criterion: str) -> str:
     """Why `m` does not meet `criterion` ('assembled_paper' | 'assembled_strict'), '' if it does."""
     strict = criterion == "assembled_strict"
@@ -131,8 +136,7 @@ def shortfall(m: AssemblyMetrics, criterion: str) -> str:
            f"(at most {dp_max * 100:.1f} cm / {dq_max:g} deg)"]
     contacts = counted_contacts(m.bad_contacts, strict)
     if contacts:
-        why.append("bad contact" + ("s" if len(contacts) > 1 else "") + ": "
-                   + ", ".join(describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in contacts))
+        why.append("bad contact" + ("s" if len(contacts) > 1 else "") + ": " + describe_contacts(contacts))
     return "; ".join(why)
 
 
@@ -189,5 +193,4 @@ def judge(verdict, m: AssemblyMetrics | None, cfg) -> None:
     gone = [c for c in touched.get("contacts", []) if c not in m.bad_contacts]
     if gone:
         verdict.reason += (f"; during the push, at {touched['time']:.2f} s with the pieces "
-                           f"{touched['delta_p_m'] * 100:.1f} cm apart: " + ", ".join(
-                               describe_contact(c) if ":" in c else c.replace("-", " touches ") for c in gone))
+                           f"{touched['delta_p_m'] * 100:.1f} cm apart: " + describe_contacts(gone))

@@ -35,6 +35,7 @@ from skills.task_state import TaskState
 
 PUSH_SAMPLE_HZ = 50.0  # how often the truth's contacts are read while an `assemble` state runs (PushContacts)
 
+
 @dataclass
 class EpisodeResult:
     verdict: Verdict

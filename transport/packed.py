@@ -45,13 +45,13 @@ class Layout:
     def __init__(self, kind: str, fields: Sequence[tuple[str, str]]) -> None:
         self.kind = kind
         self.fields = tuple(fields)
-        self._numbers = [(name, t) for name, t in self.fields if t not in _STRINGS]
+        numbers = [(name, t) for name, t in self.fields if t not in _STRINGS]
         self._strings = [(name, t) for name, t in self.fields if t in _STRINGS]
-        if self.fields != tuple(self._numbers + self._strings):
+        if self.fields != tuple(numbers + self._strings):
             raise ValueError(f"layout {kind!r}: numeric fields come before the string fields")
+        self._numbers = [(name, t, _array_size(t)) for name, t in numbers]  # size: n of an f8[n], else None
         codes = []
-        for name, t in self._numbers:
-            size = _array_size(t)
+        for name, t, size in self._numbers:
             if t not in _NUMERIC and size is None:
                 raise ValueError(f"layout {kind!r}: field {name!r} has unknown type {t!r}")
             codes.append(f"{size}d" if size is not None else _NUMERIC[t])
@@ -62,7 +62,7 @@ class Layout:
     # -- encode ----------------------------------------------------------------------------------------
     def encode(self, values: dict[str, Any]) -> bytes:
         flat: list[Any] = []
-        for name, t in self._numbers:
+        for name, t, size in self._numbers:
             value = _get(values, name)
             if t == "f8":
                 flat.append(_finite(value, name))
@@ -75,7 +75,7 @@ class Layout:
             elif t == "f8?":
                 flat += [value is not None, 0.0 if value is None else _finite(value, name)]
             else:
-                flat += _finite_array(value, name, _array_size(t))
+                flat += _finite_array(value, name, size).tolist()
         try:
             parts = [self._head, self._struct.pack(*flat)]
         except struct.error as error:  # an int64 out of range
@@ -103,10 +103,9 @@ class Layout:
         offset += self._struct.size
         out: dict[str, Any] = {}
         i = 0
-        for name, t in self._numbers:
-            size = _array_size(t)
+        for name, t, size in self._numbers:
             if size is not None:
-                out[name] = _finite_array(flat[i:i + size], name, size, decoded=True)
+                out[name] = _finite_array(flat[i:i + size], name, size)
                 i += size
             elif t == "f8?":
                 out[name] = _finite(flat[i + 1], name) if flat[i] else None
@@ -158,14 +157,14 @@ def _finite(value: Any, name: str) -> float:
     return value
 
 
-def _finite_array(value: Any, name: str, size: int | None, decoded: bool = False) -> Any:
-    """Encoding: the values of a (size,) finite array as a list; decoding (`decoded`): them as an array."""
+def _finite_array(value: Any, name: str, size: int) -> np.ndarray:
+    """`value` as a (size,) float64 array of finite values."""
     array = np.asarray(value, dtype=float)
     if array.shape != (size,):
         raise CodecError(name, f"shape {array.shape} is wrong; expected ({size},)")
     if not np.isfinite(array).all():
         raise CodecError(name, f"contains {int((~np.isfinite(array)).sum())} non-finite values")
-    return array if decoded else array.tolist()
+    return array
 
 
 def _u16(n: int, name: str) -> int:
