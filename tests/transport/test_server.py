@@ -24,7 +24,7 @@ def _port() -> int:
 
 
 @pytest.fixture
-def served() -> Iterator[tuple[Client, threading.Event]]:
+def served() -> Iterator[tuple[Client, threading.Event, Server]]:
     """A client of a server whose handler blocks until the event is set (payload b"now": at once)."""
     release = threading.Event()
 
@@ -38,20 +38,29 @@ def served() -> Iterator[tuple[Client, threading.Event]]:
         server = Server(service, {KEY: handler}, max_bytes={KEY: 1000})
         try:
             time.sleep(0.3)  # the client has dialled the service
-            yield Client(client), release
+            yield Client(client), release, server
         finally:
             release.set()
             server.close()
 
 
+def _pending(server: Server, count: int, timeout_s: float = 5.0) -> None:
+    """Wait until `count` requests are pending at the server (a loaded machine delivers them late)."""
+    deadline = time.monotonic() + timeout_s
+    while server._pending != count:
+        assert time.monotonic() < deadline, f"{server._pending} requests pending, not {count}, after {timeout_s} s"
+        time.sleep(0.01)
+
+
 def test_a_blocked_handler_leaves_the_server_answering(served):
-    client, release = served
+    client, release, server = served
     with ThreadPoolExecutor(MAX_PENDING) as pool:
         waiting = [pool.submit(client.call, KEY, b"wait", 5.0) for _ in range(MAX_PENDING - 1)]
-        time.sleep(0.3)
+        _pending(server, MAX_PENDING - 1)
         assert client.call(KEY, b"now", 1.0) == b"now"  # the eighth handler thread
+        _pending(server, MAX_PENDING - 1)  # its handler has ended
         blocked = pool.submit(client.call, KEY, b"wait", 5.0)
-        time.sleep(0.3)
+        _pending(server, MAX_PENDING)
         started = time.monotonic()
         with pytest.raises(ServiceError, match=f"{MAX_PENDING} requests are pending already") as info:
             client.call(KEY, b"now", 1.0)
