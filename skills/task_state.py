@@ -46,10 +46,16 @@ class TaskState:
     imaginary_normals: dict[str, np.ndarray] = field(default_factory=dict)  # part -> (N, 3) its outward normals
     table_registration: dict[str, np.ndarray] = field(default_factory=dict)  # part -> X_W_model on the table
     turns: int = 0  # pieces `pick` turned seam-down so far (skills/pick/turn.py)
+    resting: dict[str, str] = field(default_factory=dict)  # arm -> the piece it set down for the table to hold
+    # (skills/pick/rest.py): that piece stays where it lies, the other is brought onto it
     in_hand_measured: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # ^ arm -> (TCP pose at its grasp, the latest measured X_G_P)
     alignment: Alignment | None = None
     cap_close: CapCloseState = field(default_factory=CapCloseState)
+
+    def moving(self, arms: tuple[str, ...]) -> tuple[str, ...]:
+        """The arms that carry a piece to the assembly: all but those whose piece the table holds."""
+        return tuple(arm for arm in arms if arm not in self.resting)
 
     def forget_plan(self) -> None:
         """Drop the plan, the view it came from, the candidates tried and the table registration: the

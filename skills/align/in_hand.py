@@ -84,6 +84,11 @@ class OracleAlign(AlignSkill):
     impl = "oracle"
     uses_truth = True
 
+    def resting_pose(self, part: str) -> np.ndarray:
+        if self.ctx.truth is None:
+            raise PlanningError("the oracle needs the simulator's ground truth")
+        return self.ctx.truth.object_poses()[part]
+
     def measure_in_hand(self, parts: dict[str, str]) -> dict[str, np.ndarray]:
         if self.ctx.truth is None:
             raise PlanningError("the oracle needs the simulator's ground truth")

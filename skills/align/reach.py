@@ -21,9 +21,13 @@ SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.0
 PICK_SHIFTS = 2  # `pick` checks the first shifts only: an IK search over all 96 poses per grasp set is slow
 
 
-def alignment_poses(planned: np.ndarray, direction: np.ndarray, shifts=SHIFTS_M) -> Iterator[tuple[np.ndarray, float]]:
+def alignment_poses(planned: np.ndarray, direction: np.ndarray, shifts=SHIFTS_M, fixed: bool = False
+                    ) -> Iterator[tuple[np.ndarray, float]]:
     """(M, roll in deg): the planned alignment pose turned about `direction` by each of `ROLLS_DEG`, at
-    each of `shifts` in turn."""
+    each of `shifts` in turn; the planned one alone where it is `fixed` (a piece the table holds is M)."""
+    if fixed:
+        yield planned, 0.0
+        return
     for offset in shifts:
         for roll in ROLLS_DEG:
             yield translated(turned_about(planned, direction, np.radians(roll)), np.asarray(offset)), roll
@@ -33,25 +37,27 @@ def goals_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, gap: float
              seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray] | None:
     """Joint goals that put the held pieces (X_G_P per arm) `gap` from assembled at M, or None if an arm
     cannot reach its pose."""
-    targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
+    targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms, ctx.task.resting), in_hand)
     return goals_for(ctx, targets, seeds)
 
 
 def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dict[str, np.ndarray], gap: float,
              clearance: float, finger_halves: dict[str, float] | None = None) -> str | None:
     """What meets with the arms at `goals`, the pieces `gap` from assembled at M (skills/arm_clearance.py;
-    None: all clear by `clearance`). `finger_halves`: arm -> where its fingers hold its piece (default open)."""
+    None: all clear by `clearance`). `finger_halves`: arm -> where its fingers hold its piece (default open).
+    An arm whose piece the table holds is where it stands now, its piece at M."""
     shape, parts = ctx.task.imaginary_points, ctx.task.parts
-    pieces = piece_targets(M, direction, gap, ctx.arms)
+    pieces = piece_targets(M, direction, gap, ctx.arms, ctx.task.resting)
     held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
             for arm, X in pieces.items()}
-    links = {arm: ctx.kinematics.link_poses(arm, q) for arm, q in goals.items()}
+    standing = {arm: ctx.state(arm).q for arm in ctx.task.resting if arm not in goals}
+    links = {arm: ctx.kinematics.link_poses(arm, q) for arm, q in {**goals, **standing}.items()}
     table = ctx.cfg.scene.table.top_z
     for arm, poses in links.items():
         if lowest_link_z(poses) < table + clearance:
             return f"the arm {arm} meets the table"
     segments = {arm: chain_segments(poses) for arm, poses in links.items()}
-    tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in goals.items()}
+    tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in {**goals, **standing}.items()}
     return clash(segments, tcps, held, clearance, finger_halves)
 
 
@@ -106,7 +112,7 @@ def alignment_fit(ctx: SkillContext, planned: np.ndarray, direction: np.ndarray,
     `PICK_SHIFTS` shifts): the best `fit_at` over the poses where both arms reach the pieces' poses at
     the gap and assembled, else UNREACHABLE."""
     fit = UNREACHABLE
-    for M, _ in alignment_poses(planned, direction, SHIFTS_M[:PICK_SHIFTS]):
+    for M, _ in alignment_poses(planned, direction, SHIFTS_M[:PICK_SHIFTS], fixed=bool(ctx.task.resting)):
         at_gap = goals_at(ctx, M, direction, gap, in_hand)
         if at_gap is None:
             continue

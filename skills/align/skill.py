@@ -84,18 +84,27 @@ class AlignSkill(Skill):
         """arm -> X_G_P, the piece's model frame in the measured TCP frame. Raise PlanningError if unknown."""
         raise NotImplementedError
 
+    def resting_pose(self, part: str) -> np.ndarray:
+        """Where the model frame of a piece the table holds lies now (skills/pick/rest.py): by default where
+        the plan found it (pick planned from a look at it lying there). Raise PlanningError if unknown."""
+        plan = self.ctx.task.plan
+        if plan is None:
+            raise PlanningError(f"no plan placed {part!r}")
+        return plan.alignment
+
     def run(self) -> Run:
         ctx, p = self.ctx, self.params
         plan, grasped = ctx.task.plan, ctx.task.grasped
-        if plan is None or set(grasped) != set(ctx.arms):
-            return Result.fail("align needs both pieces held (run pick first)")
-        parts = ctx.task.parts
+        moving = ctx.task.moving(ctx.arms)
+        if plan is None or not moving or set(grasped) != set(moving):
+            return Result.fail("align needs both pieces held, or one held and the other on the table (run pick first)")
+        parts = {arm: ctx.task.parts[arm] for arm in moving}
         try:
             in_hand = self.measure_in_hand(parts)
+            planned, direction = self._planned(plan)
         except PlanningError as exc:
-            return Result.fail(f"measuring the pieces in the hands: {exc}")
-        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
-        found = self._alignment_with_room(plan.alignment, direction, in_hand)
+            return Result.fail(f"measuring the pieces: {exc}")
+        found = self._alignment_with_room(planned, direction, in_hand)
         if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")
@@ -108,7 +117,7 @@ class AlignSkill(Skill):
         yield from ctx.wait(p.settle_s)
         if dropped := self._dropped():
             return Result.fail(f"{', '.join(dropped)} lost its piece on the way to the alignment pose")
-        M, roll, in_hand, misses = yield from self._correct(parts, plan.alignment, direction, M, roll, in_hand)
+        M, roll, in_hand, misses = yield from self._correct(parts, planned, direction, M, roll, in_hand)
         if dropped := self._dropped():
             return Result.fail(f"{', '.join(dropped)} lost its piece while correcting the alignment pose")
         if any(dp > p.max_miss_m for dp, _ in misses.values()):
@@ -117,7 +126,19 @@ class AlignSkill(Skill):
                 f" (more than max_miss_m = {p.max_miss_m * 1000:g} mm){self._held_back}")
         ctx.task.alignment = Alignment(M, direction, in_hand, self._gap, roll)
         wider = f", the pieces {self._gap * 100:g} cm apart" if self._gap != p.gap_m else ""
+        if ctx.task.resting:
+            return Result.ok(f"aligned above the piece on the table{wider}")
         return Result.ok(f"aligned (turned {roll} deg about the direction{wider})")
+
+    def _planned(self, plan) -> tuple[np.ndarray, np.ndarray]:
+        """(the alignment pose M to start from, the unit disassembly direction there): the plan's; where the
+        table holds a piece, M is where that piece lies now and the direction turns with it."""
+        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+        if not self.ctx.task.resting:
+            return plan.alignment, direction
+        (part,) = self.ctx.task.resting.values()
+        M = self.resting_pose(part)
+        return M, M[:3, :3] @ (plan.alignment[:3, :3].T @ direction)
 
     def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                   goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
@@ -163,8 +184,8 @@ class AlignSkill(Skill):
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
-        for M, roll in alignment_poses(planned, direction):
-            targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms), in_hand)
+        for M, roll in alignment_poses(planned, direction, fixed=bool(ctx.task.resting)):
+            targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms, ctx.task.resting), in_hand)
             if (goals := goals_for(ctx, targets)) is None:
                 continue
             reachable = reachable or (M, roll, targets, goals)
@@ -204,8 +225,8 @@ class AlignSkill(Skill):
             except PlanningError as exc:
                 ctx.log(f"align: no correction ({exc})", "WARN")
                 break
-            pieces = piece_targets(M, direction, self._gap, ctx.arms)
-            misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in ctx.arms}
+            pieces = piece_targets(M, direction, self._gap, ctx.arms, ctx.task.resting)
+            misses = {arm: pose_error(ctx.tcp_pose(arm) @ again[arm], pieces[arm]) for arm in again}
             ctx.log("align: pieces off their targets by " + ", ".join(
                 f"{arm} {dp * 1000:.1f} mm {dq:.1f} deg" for arm, (dp, dq) in misses.items()))
             for arm, (dp, dq) in misses.items():  # the correction's evidence, for `runtime review`
@@ -228,4 +249,4 @@ class AlignSkill(Skill):
         return M, roll, in_hand, misses
 
     def _dropped(self) -> list[str]:
-        return [arm for arm in self.ctx.arms if self.ctx.state(arm).gripper_width < 0.002]
+        return [arm for arm in self.ctx.task.moving(self.ctx.arms) if self.ctx.state(arm).gripper_width < 0.002]

@@ -28,6 +28,7 @@ from skills.assemble.line import motion_duration, travelled
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import interpolated, inverse, unit_or_zero
 from skills.motion import Reaction, stream_tcp
+from skills.task_state import Alignment
 
 
 class AssembleParams(SkillParams):
@@ -60,16 +61,21 @@ class AssembleSkill(Skill):
     def in_hand(self, stored: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         return stored
 
+    def resting(self, alignment: Alignment) -> tuple[np.ndarray, np.ndarray]:
+        """(M, direction) where the table holds a piece: where `align` measured it."""
+        return alignment.M, alignment.direction
+
     def run(self) -> Run:
         ctx, p = self.ctx, self.params
         alignment = ctx.task.alignment
         if alignment is None:
             return Result.fail("assemble needs the alignment (run align first)")
-        M, direction = alignment.M, alignment.direction
+        M, direction = self.resting(alignment) if ctx.task.resting else (alignment.M, alignment.direction)
         in_hand = self.in_hand(alignment.in_hand)
-        start = {arm: ctx.tcp_pose(arm) for arm in ctx.arms}
-        final = gripper_targets(piece_targets(M, direction, -p.overshoot_m / 2, ctx.arms), in_hand)
-        lines = {arm: final[arm][:3, 3] - start[arm][:3, 3] for arm in ctx.arms}
+        arms = ctx.task.moving(ctx.arms)
+        start = {arm: ctx.tcp_pose(arm) for arm in arms}
+        final = gripper_targets(piece_targets(M, direction, -p.overshoot_m / 2, ctx.arms, ctx.task.resting), in_hand)
+        lines = {arm: final[arm][:3, 3] - start[arm][:3, 3] for arm in arms}
         distance = {arm: float(np.linalg.norm(v)) for arm, v in lines.items()}
         longest = max(distance.values())
         if longest < 1e-4:
@@ -95,7 +101,7 @@ class AssembleSkill(Skill):
             return "contact felt by " + "; ".join(f"{arm} ({why})" for arm, why in touching.items()) if touching else ""
 
         def reached(elapsed_s: float) -> str:
-            arrived = elapsed_s >= duration and all(ctx.arrived(arm, 5e-3) for arm in ctx.arms)
+            arrived = elapsed_s >= duration and all(ctx.arrived(arm, 5e-3) for arm in arms)
             return "reached the assembled pose (no contact felt)" if arrived else ""
 
         def overdue(elapsed_s: float) -> str:
@@ -106,10 +112,9 @@ class AssembleSkill(Skill):
             return f"no IK solution for {', '.join(stuck)} along the assembly line past {along(elapsed_s):.0%}"
 
         reason = yield from stream_tcp(
-            ctx, ctx.arms, lambda elapsed_s: {arm: interpolated(start[arm], final[arm], along(elapsed_s))
-                                              for arm in ctx.arms},
+            ctx, arms, lambda elapsed_s: {arm: interpolated(start[arm], final[arm], along(elapsed_s)) for arm in arms},
             p.replan_s, [Reaction(contact)], [Reaction(reached), Reaction(overdue)], unreachable, accel=p.accel)
-        moved = {arm: float((ctx.tcp_pose(arm)[:3, 3] - start[arm][:3, 3]) @ sense.motion[arm]) for arm in ctx.arms}
+        moved = {arm: float((ctx.tcp_pose(arm)[:3, 3] - start[arm][:3, 3]) @ sense.motion[arm]) for arm in arms}
         reason += "; moved " + ", ".join(f"{arm} {m * 100:.1f}/{distance[arm] * 100:.1f} cm" for arm, m in moved.items())
         ctx.log(f"assemble: {reason}")
         if "contact" in reason:
@@ -141,4 +146,12 @@ class OracleAssemble(AssembleSkill):
             return stored
         poses = self.ctx.truth.object_poses()
         parts = self.ctx.task.parts
-        return {arm: inverse(self.ctx.tcp_pose(arm)) @ poses[parts[arm]] for arm in self.ctx.arms}
+        return {arm: inverse(self.ctx.tcp_pose(arm)) @ poses[parts[arm]] for arm in self.ctx.task.moving(self.ctx.arms)}
+
+    def resting(self, alignment: Alignment) -> tuple[np.ndarray, np.ndarray]:
+        """Where the piece on the table truly lies now (the approach may have nudged it)."""
+        if self.ctx.truth is None:
+            return super().resting(alignment)
+        (part,) = self.ctx.task.resting.values()
+        M = self.ctx.truth.object_poses()[part]
+        return M, M[:3, :3] @ (alignment.M[:3, :3].T @ alignment.direction)

@@ -130,9 +130,11 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
     `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; the best fit,
     CLEAR_WIDE, where a pose is unknown: every set counts as clearing)."""
     parts = ctx.task.parts
-    if any(arm not in hands or parts.get(arm) not in poses for arm in ctx.arms):
+    moving = ctx.task.moving(ctx.arms)
+    if any(arm not in hands or parts.get(arm) not in poses for arm in moving) or \
+            any(part not in poses for part in ctx.task.resting.values()):
         return CLEAR_WIDE
-    in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in ctx.arms}
+    in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in moving}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
                          params.alignment_clearance_m, fingers_on_pieces(ctx, in_hand))

@@ -42,6 +42,12 @@ class PickParams(SkillParams):
     turn_drop_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.01
     turn_max_drop_m: Annotated[float, Field(ge=0.0, le=0.1)] = 0.025
     turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)
+    # When one arm's hand would meet the other piece whatever grasp it takes and that piece lies with its seam
+    # `rest_min_deg` or more from facing down (skills/pick/rest.py): it is set down at `rest_xy` (default the
+    # table's centre) for the table to hold, and the other arm brings its piece onto it.
+    rest_on_table: bool = True
+    rest_min_deg: Annotated[float, Field(ge=90.0, le=180.0)] = 135.0
+    rest_xy: tuple[float, float] | None = None
 
 
 class FittedPickParams(PickParams):

@@ -36,6 +36,8 @@ from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
+from skills.pick.rest import rest_poses
+from skills.pick.set_down import set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_on_table
 from skills.policies.hand_fit import HandFitted
@@ -64,6 +66,8 @@ class PickSkill(Skill):
         if task.plan is None:
             obs = replace(obs, poses=self.piece_poses(obs))
             plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
+            if task.resting:
+                plan = self._onto_resting(plan, obs.poses)
             task.plan = plan
             task.plan_observation = obs
             task.parts = {arm: g.part for arm, g in plan.grasps.items()}
@@ -71,6 +75,16 @@ class PickSkill(Skill):
                 log_grasps(self.ctx, f"/world/plan/grasp_candidates/{arm}", options, (240, 200, 60))
             self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
         return task.plan
+
+    def _onto_resting(self, plan: AssemblyPlan, poses: dict[str, np.ndarray]) -> AssemblyPlan:
+        """A plan for two held pieces made into one for bringing a piece onto the piece the table holds
+        (skills/pick/rest.py): the alignment pose M is where that piece lies (its model frame), the
+        disassembly direction turned with it."""
+        (part,) = self.ctx.task.resting.values()
+        if part not in poses:
+            raise PlanningError(f"{part!r} rests on the table, but where it lies is not known")
+        d_object = plan.alignment[:3, :3].T @ plan.disassembly_dir
+        return replace(plan, alignment=poses[part], disassembly_dir=poses[part][:3, :3] @ d_object)
 
     # -- execution -----------------------------------------------------------------------------------
     def run(self) -> Run:
@@ -81,9 +95,9 @@ class PickSkill(Skill):
                 ctx.log(f"pick: {why}; picking it again", "WARN")
                 del grasped[arm]
                 ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
-        active = [arm for arm in ctx.arms if arm not in grasped]
+        active = [arm for arm in ctx.task.moving(ctx.arms) if arm not in grasped]
         if not active:
-            return Result.ok("both pieces already held")
+            return Result.ok(self._holding())
         try:
             parts = ctx.task.parts
             on_table = [parts[arm] for arm in active] if grasped and all(arm in parts for arm in active) else None
@@ -98,6 +112,8 @@ class PickSkill(Skill):
             return Result.fail(choice)
         if (turn := self._piece_to_turn(choice, plan, active)) is not None:
             return (yield from self._turn(choice, turn))
+        if (rest := self._piece_to_rest(choice, plan, active)) is not None:
+            return (yield from self._rest(choice, *rest))
         chosen = choice.grasps
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
@@ -150,7 +166,12 @@ class PickSkill(Skill):
         if bad:  # the empty hands go back to the start pose, out of the camera's view of the pieces
             yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in bad}, p.speed)
             return Result.fail("; ".join(bad.values()))
-        return Result.ok(f"holding {', '.join(g.part for g in grasped.values())}")
+        return Result.ok(self._holding())
+
+    def _holding(self) -> str:
+        task = self.ctx.task
+        return f"holding {', '.join(g.part for g in task.grasped.values())}" + "".join(
+            f"; {part} on the table" for part in task.resting.values())
 
     def _piece_to_turn(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
                        ) -> tuple[str, np.ndarray, np.ndarray] | None:
@@ -198,6 +219,48 @@ class PickSkill(Skill):
                                             seam, self._start_pose(arm), self._gap_problem)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
+
+    def _piece_to_rest(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
+                       ) -> tuple[str, np.ndarray] | None:
+        """(arm, its piece's pose) of the piece to set down for the table to hold (skills/pick/rest.py),
+        None to pick as chosen: only while no piece is held or rests, set-downs are left (`max_turns`,
+        shared with the turns), one arm's hand meets the other piece whatever grasp it takes while the
+        other arm has a grasp that clears, and the first arm's piece lies with its seam `rest_min_deg` or
+        more from facing down (within 180 - rest_min_deg of up: the other piece comes down onto it)."""
+        ctx, p = self.ctx, self.params
+        if not p.rest_on_table or ctx.task.resting or ctx.task.turns >= p.max_turns or len(active) < len(ctx.arms):
+            return None
+        poses = self.piece_poses()
+        for arm, other in (ctx.arms, ctx.arms[::-1]):
+            part = ctx.task.parts.get(arm)
+            if part not in poses or choice.clears_pieces[arm] or not choice.clears_pieces[other]:
+                continue
+            if seam_off_down_deg(seam_direction(plan, ctx.arms, arm, poses[part])) >= p.rest_min_deg:
+                return arm, poses[part]
+        return None
+
+    def _rest(self, choice: GraspChoice, arm: str, pose: np.ndarray) -> Run:
+        """Set one piece down for the table to hold, with the grasp chosen for it, then fail the attempt:
+        the retry plans again, for the other arm alone."""
+        ctx, p = self.ctx, self.params
+        chosen = {arm: choice.grasps[arm]}
+        part = chosen[arm][0].part
+        widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
+        site = np.asarray(p.rest_xy if p.rest_xy is not None else ctx.cfg.scene.table.center_xy, dtype=float)
+        ctx.log(f"pick: {part!r} lies seam-up and {arm}'s hand would meet the other piece whatever grasp it takes; "
+                f"{arm} sets it down for the table to hold", "WARN")
+        ctx.task.turns += 1
+        ctx.task.forget_plan()  # the piece will lie elsewhere
+
+        def poses(X_WG: np.ndarray, X_WP: np.ndarray) -> list[tuple[np.ndarray, str]]:
+            return rest_poses(X_WG, X_WP, ctx.task.imaginary_points[part], site, ctx.cfg.scene.table.top_z,
+                              p.turn_drop_m)
+        outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, poses, self._start_pose(arm),
+                                              self._gap_problem)
+        if placed:
+            ctx.task.resting[arm] = part
+        ctx.log(f"pick: {arm}: {outcome}")
+        return Result.fail(f"{part!r} lay seam-up, in the way of any hand on it; {arm}: {outcome}")
 
     def _start_pose(self, arm: str) -> np.ndarray:
         return np.asarray(next(a.q0 for a in self.ctx.cfg.arms if a.name == arm), dtype=float)

@@ -15,15 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from skills.context import SkillContext
-from skills.geometry import inverse, translated, unit_or_zero
+from skills.geometry import translated, unit_or_zero
 from skills.hand import HAND_CORNERS
-from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
-from skills.pick.approach import approach
 from skills.pick.grasp_choice import Choice
 from skills.pick.params import PickParams
+from skills.pick.set_down import set_down
 
 DOWN = np.array([0.0, 0.0, -1.0])
 FRACTIONS = (1.0, 0.75, 0.5)  # of the turn, tried in turn until the arm reaches the pose
@@ -101,50 +99,15 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
 def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
                    points_P: np.ndarray, seam_W: np.ndarray, q_start: np.ndarray,
                    gap_problem: Callable[[str, str], str | None]) -> Generator[None, None, str]:
-    """Pick the piece with the one arm's grasp in `chosen` (its joint goals as `choose_grasps` found them;
-    `widths`: the opening, skills/pick/approach.py), turn it seam-down and set it down (`placements`), let go
-    and go back to `q_start`. `gap_problem(arm, when)`: pick's grasp check (what is wrong with the finger
-    gap, None if it holds). Returns what happened, for the log and the attempt's reason."""
-    (arm, (grasp, q_pre, q_grasp, _)), = chosen.items()
-    part = grasp.part
-    if why := (yield from approach(ctx, p, chosen, widths, {arm: q_start})):
-        return why
-    X_hand = ctx.tcp_pose(arm)
-    in_hand = inverse(X_hand) @ X_WP
-    yield from close_grippers(ctx, {arm: p.grasp_force_n})
-    if (why := gap_problem(arm, "closing")) is not None:
-        ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
-        yield from move_until_blocked(ctx, {arm: q_pre}, p.speed)
-        yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
-        return why
-    lifted = translated(X_hand, np.array([0.0, 0.0, p.turn_lift_m]))
-    q_lift = solve_ik_within_limits(ctx, arm, lifted, q_grasp)
-    if q_lift is not None:
-        yield from move_until_blocked(ctx, {arm: q_lift}, p.lift_speed, accel=p.lift_accel)
-    seed = q_lift if q_lift is not None else q_grasp
-    X_now = ctx.tcp_pose(arm)
-    goal = None
-    for place in placements(X_now, X_now @ in_hand, points_P, seam_W, ctx.cfg.scene.table.top_z, p.turn_drop_m,
-                             p.turn_max_drop_m, p.turn_max_off_deg)[:p.turn_poses]:
-        above = translated(place.X_WG, np.array([0.0, 0.0, p.turn_lift_m / 2]))
-        q_above = solve_ik_within_limits(ctx, arm, above, seed)
-        q_place = None if q_above is None else solve_ik_within_limits(ctx, arm, place.X_WG, q_above)
-        if q_place is not None:
-            goal = (place, q_above, q_place)
-            break
-    if goal is None:
-        yield from move_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
-        outcome = f"no turn of {part!r} towards seam-down that {arm} reaches; put back"
-    else:
-        place, q_above, q_place = goal
-        yield from move_until_blocked(ctx, {arm: q_above}, p.lift_speed, accel=p.lift_accel)
-        yield from move_until_blocked(ctx, {arm: q_place}, p.approach_speed, accel=p.lift_accel)
-        outcome = (f"turned {part!r} by {place.turn_deg:.0f} deg and set it down, its seam "
-                   f"{place.seam_off_down_deg:.0f} deg from facing down")
-    yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
-    back = translated(ctx.tcp_pose(arm), -p.pregrasp_m * ctx.tcp_pose(arm)[:3, 2])
-    q_back = solve_ik_within_limits(ctx, arm, back, ctx.state(arm).q)
-    if q_back is not None:
-        yield from move_until_blocked(ctx, {arm: q_back}, p.approach_speed)
-    yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
+    """Pick the piece with the one arm's grasp in `chosen`, turn it seam-down and set it down (`placements`),
+    let go and go back to `q_start` (skills/pick/set_down.py). Returns what happened, for the log and the
+    attempt's reason."""
+    part = next(iter(chosen.values()))[0].part
+
+    def poses(X_now: np.ndarray, X_WP_now: np.ndarray) -> list[tuple[np.ndarray, str]]:
+        return [(place.X_WG, f"turned {part!r} by {place.turn_deg:.0f} deg and set it down, its seam "
+                             f"{place.seam_off_down_deg:.0f} deg from facing down")
+                for place in placements(X_now, X_WP_now, points_P, seam_W, ctx.cfg.scene.table.top_z, p.turn_drop_m,
+                                        p.turn_max_drop_m, p.turn_max_off_deg)]
+    outcome, _ = yield from set_down(ctx, p, chosen, widths, X_WP, poses, q_start, gap_problem)
     return outcome
