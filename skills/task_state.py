@@ -48,6 +48,7 @@ class TaskState:
     turns: int = 0  # pieces `pick` turned seam-down so far (skills/pick/turn.py)
     resting: dict[str, str] = field(default_factory=dict)  # arm -> the piece it set down for the table to hold
     # (skills/pick/rest.py): that piece stays where it lies, the other is brought onto it
+    rest_tries: int = 0  # ... how often `pick` tried that so far
     in_hand_measured: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # ^ arm -> (TCP pose at its grasp, the latest measured X_G_P)
     alignment: Alignment | None = None

@@ -23,7 +23,11 @@ pose is measured again and, while the piece's pose misses its target by more tha
 `correct_deg`, the gripper goes to the target eq. 2 gives for the new in-hand pose (slowly, so the
 correction does not turn it again), up to `corrections` times. `assemble` starts from the last
 measurement. A piece still more than `max_miss_m` off its target then fails the alignment: an arm was held
-back (the hands or the arms meet at the gap), and the push along the line cannot close an offset across it."""
+back (the hands or the arms meet at the gap), and the push along the line cannot close an offset across it.
+
+Where `pick` set a piece down for the table to hold (skills/pick/rest.py), M is where that piece lies (it
+stays there) and only the other arm moves: its piece goes the whole 2 gap_m above the seam, along the
+direction turned with the piece on the table."""
 from __future__ import annotations
 
 from typing import Annotated, ClassVar, Generator, Literal
@@ -105,6 +109,8 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces: {exc}")
         found = self._alignment_with_room(planned, direction, in_hand)
+        if found is None and ctx.task.resting:
+            return Result.fail("no IK solution for the alignment pose above the piece on the table")
         if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")

@@ -13,7 +13,9 @@ it was while the pieces moved freely at the start of the approach (the held piec
 and the grasp are in both), and only if it lasts `contact_persist_s`.
 
 `heuristic`/`service` go to the gripper poses that eq. 2 gives from the in-hand poses measured at align;
-`oracle` re-reads the pieces' true in-hand poses at the start (it corrects any slip on the way)."""
+`oracle` re-reads the pieces' true in-hand poses at the start (it corrects any slip on the way). Where the
+table holds a piece (skills/pick/rest.py), the other arm alone pushes its piece onto it, the whole
+overshoot; the oracle re-reads where the piece on the table lies."""
 from __future__ import annotations
 
 from typing import Annotated, ClassVar

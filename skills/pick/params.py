@@ -44,9 +44,10 @@ class PickParams(SkillParams):
     turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)
     # When one arm's hand would meet the other piece whatever grasp it takes and that piece lies with its seam
     # `rest_min_deg` or more from facing down (skills/pick/rest.py): it is set down at `rest_xy` (default the
-    # table's centre) for the table to hold, and the other arm brings its piece onto it.
-    rest_on_table: bool = True
-    rest_min_deg: Annotated[float, Field(ge=90.0, le=180.0)] = 135.0
+    # table's centre) for the table to hold, and the other arm brings its piece onto it; tried at most
+    # `max_rests` times an episode (0: never).
+    max_rests: Annotated[int, Field(ge=0, le=4)] = 2
+    rest_min_deg: Annotated[float, Field(ge=90.0, le=180.0)] = 100.0
     rest_xy: tuple[float, float] | None = None
 
 

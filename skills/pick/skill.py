@@ -13,6 +13,10 @@ start pose (`q0`), so the next look at the table sees the pieces; if they moved 
 grasp nudged one) and no piece is held yet, the retry plans again. Free-space motions run at `speed`, only
 the approach is slow.
 
+Before the first grasp, a piece may be set down elsewhere: turned seam-down (skills/pick/turn.py), or,
+lying seam-up where every hand on it would meet the other piece, set down at the table's centre for the
+table to hold (skills/pick/rest.py); the other arm alone then picks its piece.
+
 Implementations differ only in the planner: `heuristic` (the paper's data-collection heuristic, on the
 camera's clouds), `service` (the same request sent to the inference service), `oracle` (the simulator's
 ground truth; an upper bound and a debugging aid)."""
@@ -36,7 +40,7 @@ from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
-from skills.pick.rest import rest_poses
+from skills.pick.rest import rest_poses, rest_yaws
 from skills.pick.set_down import set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_on_table
@@ -221,27 +225,29 @@ class PickSkill(Skill):
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 
     def _piece_to_rest(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
-                       ) -> tuple[str, np.ndarray] | None:
-        """(arm, its piece's pose) of the piece to set down for the table to hold (skills/pick/rest.py),
-        None to pick as chosen: only while no piece is held or rests, set-downs are left (`max_turns`,
-        shared with the turns), one arm's hand meets the other piece whatever grasp it takes while the
-        other arm has a grasp that clears, and the first arm's piece lies with its seam `rest_min_deg` or
-        more from facing down (within 180 - rest_min_deg of up: the other piece comes down onto it)."""
+                       ) -> tuple[str, np.ndarray, np.ndarray] | None:
+        """(arm, its piece's pose, where its seam faces) of the piece to set down for the table to hold (skills/pick/rest.py),
+        None to pick as chosen: only while no piece is held or rests, tries are left (`max_rests`), one
+        arm's hand meets the other piece whatever grasp it takes while the other arm has a grasp that
+        clears, and the first arm's piece lies with its seam `rest_min_deg` or more from facing down (within
+        180 - rest_min_deg of up: the other piece comes down onto it)."""
         ctx, p = self.ctx, self.params
-        if not p.rest_on_table or ctx.task.resting or ctx.task.turns >= p.max_turns or len(active) < len(ctx.arms):
+        if ctx.task.resting or ctx.task.rest_tries >= p.max_rests or len(active) < len(ctx.arms):
             return None
         poses = self.piece_poses()
         for arm, other in (ctx.arms, ctx.arms[::-1]):
             part = ctx.task.parts.get(arm)
             if part not in poses or choice.clears_pieces[arm] or not choice.clears_pieces[other]:
                 continue
-            if seam_off_down_deg(seam_direction(plan, ctx.arms, arm, poses[part])) >= p.rest_min_deg:
-                return arm, poses[part]
+            seam = seam_direction(plan, ctx.arms, arm, poses[part])
+            if seam_off_down_deg(seam) >= p.rest_min_deg:
+                return arm, poses[part], seam
         return None
 
-    def _rest(self, choice: GraspChoice, arm: str, pose: np.ndarray) -> Run:
-        """Set one piece down for the table to hold, with the grasp chosen for it, then fail the attempt:
-        the retry plans again, for the other arm alone."""
+    def _rest(self, choice: GraspChoice, arm: str, pose: np.ndarray, seam: np.ndarray) -> Run:
+        """Set one piece down for the table to hold, with the grasp chosen for it, its seam turned towards
+        the other arm where it faces sideways (`rest_yaws`), then fail the attempt: the retry plans again,
+        for the other arm alone."""
         ctx, p = self.ctx, self.params
         chosen = {arm: choice.grasps[arm]}
         part = chosen[arm][0].part
@@ -249,12 +255,14 @@ class PickSkill(Skill):
         site = np.asarray(p.rest_xy if p.rest_xy is not None else ctx.cfg.scene.table.center_xy, dtype=float)
         ctx.log(f"pick: {part!r} lies seam-up and {arm}'s hand would meet the other piece whatever grasp it takes; "
                 f"{arm} sets it down for the table to hold", "WARN")
-        ctx.task.turns += 1
+        ctx.task.rest_tries += 1  # counted now: a try cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
+        other = next(a for a in ctx.cfg.arms if a.name != arm)
+        yaws = rest_yaws(seam, site, np.asarray(other.base.xyz[:2], dtype=float))
 
         def poses(X_WG: np.ndarray, X_WP: np.ndarray) -> list[tuple[np.ndarray, str]]:
             return rest_poses(X_WG, X_WP, ctx.task.imaginary_points[part], site, ctx.cfg.scene.table.top_z,
-                              p.turn_drop_m)
+                              p.turn_drop_m, yaws)
         outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, poses, self._start_pose(arm),
                                               self._gap_problem)
         if placed:

@@ -1,5 +1,6 @@
-"""An easy fixed scene for the skill tests: a box broken into two halves (across y, so one half lies on
-each robot's side), as piece files through the real objects pipeline and the real Drake sim."""
+"""Easy fixed scenes for the skill tests: a box broken into two halves (across y, so one half lies on each
+robot's side; or across its height, so the bottom half lies seam-up), as piece files through the real
+objects pipeline and the real Drake sim."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -26,6 +27,27 @@ def box_halves(tmp_path_factory) -> list[Path]:
 @pytest.fixture(scope="session")
 def box_overrides(box_halves: list[Path]) -> list[str]:
     """--set overrides: the box on the table, the oracle implementations, no recording (speed)."""
-    files = "[" + ", ".join(str(p) for p in box_halves) + "]"
+    return _oracle_on(box_halves)
+
+
+BOTTOM_TOP = (0.05, 0.05, 0.035)  # x, y, z extents of each half of the box broken across its height (m)
+
+
+@pytest.fixture(scope="session")
+def stacked_box_overrides(tmp_path_factory) -> list[str]:
+    """--set overrides: a box broken across its height (each half upright on its robot's side: the bottom
+    half seam-up, the top half seam-down), the oracle implementations, no recording."""
+    folder = tmp_path_factory.mktemp("stacked_box")
+    paths = []
+    for k, z in enumerate((-BOTTOM_TOP[2] / 2, BOTTOM_TOP[2] / 2)):
+        mesh = trimesh.creation.box(extents=BOTTOM_TOP)
+        mesh.apply_translation((0.0, 0.0, z))
+        paths.append(folder / f"piece_{k}.obj")
+        mesh.export(paths[-1])
+    return _oracle_on(paths)
+
+
+def _oracle_on(pieces: list[Path]) -> list[str]:
+    files = "[" + ", ".join(str(p) for p in pieces) + "]"
     return [f"scene.object={{piece_files: {files}}}", "recording.enabled=false",
             *(f"task.states.{s}.impl=oracle" for s in ("pick", "align", "assemble"))]

@@ -87,3 +87,20 @@ def test_where_something_meets_at_the_gap_the_pieces_are_aligned_further_apart_a
     assert [t["state"] for t in v.transitions if t["outcome"] == "succeeded"] == ["pick", "align", "assemble"]
     assert v.transitions[1]["reason"].endswith("the pieces 12 cm apart)"), v.transitions[1]
     assert v.success_paper and v.delta_p_m < 0.03, (v.delta_p_m, v.delta_q_deg)
+
+
+def test_a_seam_up_half_is_set_down_for_the_table_to_hold_and_the_other_brought_down_onto_it(stacked_box_overrides,
+                                                                                            tmp_path):
+    # Any hand on the bottom half (seam up) would sit where the top half comes in: the left arm sets it down
+    # at the table's centre and goes back; the right arm alone brings the top half down onto it.
+    result = _run(stacked_box_overrides, tmp_path, [])
+    v = result.verdict
+    first = v.transitions[0]
+    assert first["state"] == "pick" and first["outcome"] == "failed", v.transitions
+    assert "lay seam-up" in first["reason"] and "for the table to hold" in first["reason"], first
+    states = [t["state"] for t in v.transitions if t["outcome"] == "succeeded"]
+    assert states == ["pick", "align", "assemble"], v.transitions
+    assert "on the table" in v.transitions[1]["reason"] and "moved right" in v.transitions[-1]["reason"]
+    assert "moved left" not in v.transitions[-1]["reason"]
+    assert v.status == "succeeded" and v.success_paper, (v.delta_p_m, v.delta_q_deg, v.reason)
+    assert v.delta_p_m < 0.02, v.delta_p_m

@@ -15,3 +15,11 @@ def test_forget_plan_drops_the_plan_its_view_the_tried_candidates_and_the_regist
     assert task.plan is None and task.plan_observation is None
     assert task.tried_grasps == {} and task.table_registration == {}
     assert task.asset == "box" and task.parts == {"left": "piece_0"} and "left" in task.tcp_at_grasp
+
+
+def test_the_arm_whose_piece_the_table_holds_does_not_move_and_a_replan_keeps_it_so():
+    task = TaskState(parts={"left": "piece_0", "right": "piece_1"})
+    assert task.moving(("left", "right")) == ("left", "right")
+    task.resting["left"] = "piece_0"
+    task.forget_plan()
+    assert task.moving(("left", "right")) == ("right",)
