@@ -74,6 +74,8 @@ def episode_record(task: TaskState | None, verdict: Verdict, arms: tuple[str, st
         raise NotRecordable(f"{verdict.status}: {verdict.reason}")
     if task is None or task.plan is None or task.plan_observation is None:
         raise NotRecordable(f"no plan was made ({verdict.reason})")
+    if task.resting:  # one arm set its piece down, the other brought its own onto it (skills/pick/rest.py)
+        raise NotRecordable(f"the table held {', '.join(task.resting.values())}: not a two-handed assembly")
     parts = (task.parts[arms[0]], task.parts[arms[1]])
     seen = task.plan_observation
     grasps = [executed_grasp(task, arm) for arm in arms]

@@ -19,7 +19,7 @@ from models.data.episodes import FAILURE_PHASES, EpisodeStore
 from objects.categories import TRAIN_CATEGORIES
 from runtime.collect.collector import collect
 from runtime.collect.folder import CollectionFolder, CollectionMismatch, merge
-from runtime.collect.record import collection_success, failure_phase
+from runtime.collect.record import NotRecordable, collection_success, episode_record, failure_phase
 from runtime.verdict import Verdict
 from skills.task_state import TaskState
 
@@ -154,3 +154,11 @@ def test_labels_follow_the_papers_collection_test_at_real_size():
     assert failure_phase(verdict(0.3, 90, phase="pick"), held_by_right, arms) == "first_grasp"
     assert failure_phase(verdict(0.3, 90, phase="pick"), TaskState(grasped={"left": object()}), arms) == "second_grasp"
     assert failure_phase(verdict(0.3, 90, phase="align"), held_by_right, arms) == "assembly"
+
+
+def test_an_episode_where_the_table_held_a_piece_is_not_recorded_as_a_two_handed_one():
+    task = TaskState(plan="a plan", plan_observation="its view", parts={"left": "piece_0", "right": "piece_1"},
+                     resting={"left": "piece_0"})
+    verdict = Verdict("succeeded", None, "", 0.0, 0.0, delta_p_m=0.004, delta_q_deg=1.0)
+    with pytest.raises(NotRecordable, match="the table held piece_0"):
+        episode_record(task, verdict, ("left", "right"), {})
