@@ -12,7 +12,9 @@ from runtime.collect.folder import CollectionFolder, collection_identity
 from runtime.collect.specs import collection_specs
 from runtime.collect.worker import CollectJob, collect_one
 
-COLLECT_OVERRIDES = ("recording.enabled=false",)  # no .rrd, no scene logging: labels do not depend on them
+# No .rrd, no scene logging: labels do not depend on them. No set-down for the table to hold (skills/pick/rest.py):
+# every episode is the paper's two-handed interaction, and one where a hand meets the other piece is a negative.
+COLLECT_OVERRIDES = ("recording.enabled=false", "task.states.pick.params.max_rests=0")
 
 
 @dataclass(frozen=True)

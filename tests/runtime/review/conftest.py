@@ -16,10 +16,12 @@ ROOT = Path(__file__).resolve().parents[3]
 MOVE_YAML = ROOT / "configs" / "move.yaml"
 ROBOT_YAML = ROOT / "robot.yaml"
 # The fingers cannot stay 80 mm apart on a piece: pick fails whatever the grasps.
-PICK_FAILURE = ["seed=0", "task.states.pick.params.min_finger_gap_m=0.08", "task.states.pick.retries=1"]
+PICK_FAILURE = ["seed=0", "task.states.pick.params.min_finger_gap_m=0.08", "task.states.pick.retries=1",
+                "task.states.pick.params.max_rests=0"]  # (no set-down for the table first: its own grasp would fail)
 # The pieces carried to their alignment poses and corrected from the measured in-hand poses, then judged
 # against a miss of 0.1 mm (the corrections stop at 3 mm / 2 deg): align fails on its own check.
-ALIGN_FAILURE = ["seed=2", "task.states.align.params.max_miss_m=0.0001", "task.max_sim_time_s=30"]
+ALIGN_FAILURE = ["seed=2", "task.states.align.params.max_miss_m=0.0001", "task.max_sim_time_s=30",
+                 "task.states.pick.params.max_rests=0"]  # both arms carry their pieces (seed 2 would set one down)
 
 
 def episode(tmp_path_factory, config: Path, overrides: list[str], stop: StopFlag | None = None,
