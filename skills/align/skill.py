@@ -39,7 +39,7 @@ from models.planner import PlanningError
 from skills.align.draw import log_alignment
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
                                 clash_at, fingers_on_pieces, fit_at, goals_at)
-from skills.align.targets import gripper_targets, piece_targets
+from skills.align.targets import direction_at, gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
 from skills.motion import goals_for, move_until_blocked
@@ -144,7 +144,7 @@ class AlignSkill(Skill):
             return plan.alignment, direction
         (part,) = self.ctx.task.resting.values()
         M = self.resting_pose(part)
-        return M, M[:3, :3] @ (plan.alignment[:3, :3].T @ direction)
+        return M, direction_at(plan.alignment, direction, M)
 
     def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                   goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:

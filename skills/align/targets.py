@@ -20,6 +20,12 @@ def piece_targets(M: np.ndarray, direction: np.ndarray, gap: float, arms: tuple[
     return {arms[0]: translated(M, -gap * direction), arms[1]: translated(M, gap * direction)}
 
 
+def direction_at(M_from: np.ndarray, direction: np.ndarray, M_to: np.ndarray) -> np.ndarray:
+    """The disassembly direction (world) at alignment pose `M_from` as it is at `M_to`: the same direction in
+    the object's frame, turned with it (M_to a piece's pose on the table: the direction turned with that piece)."""
+    return M_to[:3, :3] @ (M_from[:3, :3].T @ direction)
+
+
 def gripper_targets(pieces: dict[str, np.ndarray], in_hand: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Paper eq. 2: the gripper pose that puts the held piece (X_G_P) at its target pose, for each arm
     that holds one (`in_hand`)."""

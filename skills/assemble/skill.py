@@ -23,7 +23,7 @@ from typing import Annotated, ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from skills.align.targets import gripper_targets, piece_targets
+from skills.align.targets import direction_at, gripper_targets, piece_targets
 from skills.assemble.contact import ContactSense
 from skills.assemble.draw import log_baseline, log_contact, log_plan, log_signals
 from skills.assemble.line import motion_duration, travelled
@@ -156,4 +156,4 @@ class OracleAssemble(AssembleSkill):
             return super().resting(alignment)
         (part,) = self.ctx.task.resting.values()
         M = self.ctx.truth.object_poses()[part]
-        return M, M[:3, :3] @ (alignment.M[:3, :3].T @ alignment.direction)
+        return M, direction_at(alignment.M, alignment.direction, M)

@@ -32,6 +32,7 @@ from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.align.reach import MEETS
+from skills.align.targets import direction_at
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, translated
 from skills.motion import close_grippers, move_until_blocked, solve_ik_within_limits
@@ -87,8 +88,8 @@ class PickSkill(Skill):
         (part,) = self.ctx.task.resting.values()
         if part not in poses:
             raise PlanningError(f"{part!r} rests on the table, but where it lies is not known")
-        d_object = plan.alignment[:3, :3].T @ plan.disassembly_dir
-        return replace(plan, alignment=poses[part], disassembly_dir=poses[part][:3, :3] @ d_object)
+        return replace(plan, alignment=poses[part],
+                       disassembly_dir=direction_at(plan.alignment, plan.disassembly_dir, poses[part]))
 
     # -- execution -----------------------------------------------------------------------------------
     def run(self) -> Run:
@@ -226,10 +227,10 @@ class PickSkill(Skill):
 
     def _piece_to_rest(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
                        ) -> tuple[str, np.ndarray, np.ndarray] | None:
-        """(arm, its piece's pose, where its seam faces) of the piece to set down for the table to hold (skills/pick/rest.py),
-        None to pick as chosen: only while no piece is held or rests, tries are left (`max_rests`), one
-        arm's hand meets the other piece whatever grasp it takes while the other arm has a grasp that
-        clears, and the first arm's piece lies with its seam `rest_min_deg` or more from facing down (within
+        """(arm, its piece's pose, where its seam faces) of the piece to set down for the table to hold
+        (skills/pick/rest.py), None to pick as chosen: only while no piece is held or rests, tries are left
+        (`max_rests`), one arm's hand meets the other piece whatever grasp it takes while the other arm has a
+        grasp that clears, and the first arm's piece lies with its seam `rest_min_deg` or more from facing down (within
         180 - rest_min_deg of up: the other piece comes down onto it)."""
         ctx, p = self.ctx, self.params
         if ctx.task.resting or ctx.task.rest_tries >= p.max_rests or len(active) < len(ctx.arms):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skills.align.targets import gripper_targets, piece_targets
+from skills.align.targets import direction_at, gripper_targets, piece_targets
 from skills.pick.rest import YAWS_DEG, rest_poses, rest_yaws
 
 TABLE_Z = 0.0
@@ -57,3 +57,11 @@ def test_where_the_table_holds_a_piece_it_stays_at_M_and_the_other_comes_the_who
     assert rest["right"][2, 3] == pytest.approx(0.12)  # the same 10 cm between the seams
     grippers = gripper_targets(rest, {"right": np.eye(4)})
     assert set(grippers) == {"right"}  # only the arm that holds a piece gets a target
+
+
+def test_the_direction_turns_with_the_pose_it_is_carried_to():
+    M_from = np.eye(4)
+    M_to = np.eye(4)
+    M_to[:3, :3] = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 deg about z
+    M_to[:3, 3] = [0.3, 0.1, 0.0]  # a translation does not turn it
+    assert direction_at(M_from, np.array([1.0, 0.0, 0.0]), M_to) == pytest.approx([0.0, 1.0, 0.0])
