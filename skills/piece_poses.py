@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.observation import Observation
-from perception.registration import Model, Plausibility, register
+from perception.observation import Observation, PartCloud
+from perception.registration import Model, Plausibility, register, register_near
 from skills.context import SkillContext
 
 REGISTRATION_STARTS = 128  # rotations tried from scratch (many pieces look alike turned)
@@ -30,3 +30,15 @@ def register_on_table(ctx: SkillContext, obs: Observation) -> dict[str, np.ndarr
                                     observed_normals=seen.normals[::step], plausibility=lying)
         ctx.log(f"registered {part!r} on the table (residual {rms * 1000:.1f} mm)")
     return {part: cache[part] for part in obs.parts if part in cache}
+
+
+def register_held(ctx: SkillContext, part: str, seen: PartCloud, guess: np.ndarray, max_rms: float
+                  ) -> tuple[np.ndarray | None, float]:
+    """(the pose of a held piece's model frame in the world, None where the view does not fit; the residual):
+    its imaginary-shape part registered onto the camera's view `seen` from `guess` (where the hand carried
+    it), searched for around `guess` where the residual exceeds `max_rms` (the piece slipped in the hand)."""
+    model = Model(ctx.task.imaginary_points[part], ctx.task.imaginary_normals.get(part))
+    X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
+    if rms > max_rms:
+        X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
+    return (X_WP if rms <= max_rms else None), rms

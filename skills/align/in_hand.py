@@ -8,11 +8,10 @@ import numpy as np
 
 from models.planner import PlanningError
 from perception.observation import PartCloud
-from perception.registration import Model, register, register_near
 from skills.align.skill import AlignSkill
 from skills.geometry import inverse
 from skills.observation import observe_parts
-from skills.piece_poses import register_on_table
+from skills.piece_poses import register_held, register_on_table
 
 
 class HeuristicAlign(AlignSkill):
@@ -24,13 +23,11 @@ class HeuristicAlign(AlignSkill):
         first, imaginary = task.plan_observation, task.imaginary_points
         if first is None or not all(part in imaginary for part in parts.values()):
             raise PlanningError("no first observation / imaginary shape from pick")
-        normals = task.imaginary_normals
         on_table = register_on_table(ctx, first)  # kept from pick, else registered now
         views = self._views(list(parts.values())) if p.in_hand_from == "camera" else {}
         last = task.in_hand_measured
         out = {}
         for arm, part in parts.items():
-            model = Model(imaginary[part], normals.get(part))
             tcp_grasp = task.tcp_at_grasp[arm]
             # the latest measurement of this grasp, else the registration on the table, carried with the hand
             grasp, X_GP = last.get(arm, (None, None))
@@ -40,10 +37,8 @@ class HeuristicAlign(AlignSkill):
             if (seen := views.get(part)) is None:
                 continue
             guess = ctx.tcp_pose(arm) @ X_GP
-            X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
-            if rms > p.max_icp_rms_m:  # the piece slipped in the hand: search around the carried pose
-                X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
-            if rms > p.max_icp_rms_m:  # the view does not fit (the hand hides too much): keep the carried pose
+            X_WP, rms = register_held(ctx, part, seen, guess, p.max_icp_rms_m)  # searched around if it slipped
+            if X_WP is None:  # the view does not fit (the hand hides too much): keep the carried pose
                 ctx.log(f"align: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m "
                         f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose carried with the hand", "WARN")
                 continue

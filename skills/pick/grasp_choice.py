@@ -17,6 +17,10 @@ from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, 
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
+# Where the table holds a piece, the other arm's grasps checked for reaching onto it: the set-down spot is
+# chosen by them (skills/pick/rest.py), and the grasp afterwards among at least as many.
+ONTO_CHECKS = 8
+
 # arm -> (grasp, q_pre, q_grasp, q_hover)
 Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
 
@@ -38,7 +42,8 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     at the gap only; something meeting at the gap; not reached), then whose hands (these and the `held`
     ones: arm -> TCP pose) clear each other once assembled, then the earliest in `candidate_sets`' order.
     Only the first `params.alignment_checks` sets in that order are checked for alignment (an IK search
-    each), those whose hands clear first; the rest count as not reached.
+    each), those whose hands clear first; the rest count as not reached. Where the table holds a piece, at
+    least `ONTO_CHECKS`, as many as the set-down spot was chosen by (skills/pick/rest.py).
     Marks the candidates tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none
     left. `poses`: where the pieces' model frames lie (empty: every grasp counts as clearing)."""
     tried = {arm: ctx.task.tried_grasps.setdefault(arm, []) for arm in active}
@@ -79,16 +84,19 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
 
     fits: list[int] = []
     best: tuple[tuple[int, bool], tuple[int, ...]] | None = None
+    checks = params.alignment_checks
+    if ctx.task.resting and checks:  # one arm, one alignment pose (the piece on the table): a check costs
+        checks = max(checks, ONTO_CHECKS)  # a fraction; as many as the set-down spot was chosen by
     for combo, clear in sets():
         if not all(reachable(arm, k) is not None for arm, k in zip(active, combo)):
             continue
         fit = UNREACHABLE
-        if len(fits) < params.alignment_checks:
+        if len(fits) < checks:
             fit = alignment(ctx, params, plan, hands(combo), poses)
             fits.append(fit)
         if best is None or (fit, clear) > best[0]:
             best = ((fit, clear), combo)
-        if best[0] == (CLEAR_WIDE, True) or len(fits) >= params.alignment_checks:
+        if best[0] == (CLEAR_WIDE, True) or len(fits) >= checks:
             break  # nothing better to find: the best fit, or no checks left (later sets clear no better)
     found = None if best is None else dict(zip(active, best[1]))
     for arm in active:  # tried: the chosen candidate, and those reachable neither way

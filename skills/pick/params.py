@@ -25,6 +25,8 @@ class PickParams(SkillParams):
     # The hold test after the lift: fingers closing more than `max_slide_m` within `hold_test_s` are a slide.
     hold_test_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.3
     max_slide_m: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005
+    # heuristic/service: a held piece's camera registration fits within this, else it counts as carried rigidly.
+    max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
     # The grasps are chosen so that both arms reach an alignment pose `alignment_gap_m` apart (align's gap_m)
     # and assembled, clear of each other and of the other piece by `alignment_clearance_m` (align's
     # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each).
@@ -43,9 +45,9 @@ class PickParams(SkillParams):
     turn_max_drop_m: Annotated[float, Field(ge=0.0, le=0.1)] = 0.025
     turn_poses: Annotated[int, Field(ge=1, le=36)] = 8  # set-down poses tried (an IK search each)
     # When one arm's hand would meet the other piece whatever grasp it takes and that piece lies with its seam
-    # `rest_min_deg` or more from facing down (skills/pick/rest.py): it is set down at `rest_xy` (default the
-    # table's centre) for the table to hold, and the other arm brings its piece onto it; tried at most
-    # `max_rests` times an episode (0: never).
+    # `rest_min_deg` or more from facing down (skills/pick/rest.py): it is set down for the table to hold, at
+    # or near `rest_xy` (default the table's centre) where the other arm reaches it, and the other arm brings
+    # its piece onto it; tried at most `max_rests` times an episode (0: never).
     max_rests: Annotated[int, Field(ge=0, le=4)] = 2
     rest_min_deg: Annotated[float, Field(ge=90.0, le=180.0)] = 100.0
     rest_xy: tuple[float, float] | None = None

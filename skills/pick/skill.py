@@ -34,17 +34,17 @@ from perception.observation import Observation
 from skills.align.reach import MEETS
 from skills.align.targets import direction_at
 from skills.base import Result, Run, Skill
-from skills.geometry import inverse, translated
+from skills.geometry import inverse, pose_error, translated
 from skills.motion import close_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
-from skills.pick.rest import rest_poses, rest_yaws
-from skills.pick.set_down import set_down
+from skills.pick.rest import Spot, onto, reached_spots, rest_poses, rest_spots
+from skills.pick.set_down import HeldPose, set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
-from skills.piece_poses import register_on_table
+from skills.piece_poses import register_held, register_on_table
 from skills.policies.hand_fit import HandFitted
 from skills.policies.heuristic import HeuristicPolicy
 
@@ -84,12 +84,15 @@ class PickSkill(Skill):
     def _onto_resting(self, plan: AssemblyPlan, poses: dict[str, np.ndarray]) -> AssemblyPlan:
         """A plan for two held pieces made into one for bringing a piece onto the piece the table holds
         (skills/pick/rest.py): the alignment pose M is where that piece lies (its model frame), the
-        disassembly direction turned with it."""
-        (part,) = self.ctx.task.resting.values()
+        disassembly direction turned with it (the one its place was chosen by, where known)."""
+        task = self.ctx.task
+        (part,) = task.resting.values()
         if part not in poses:
             raise PlanningError(f"{part!r} rests on the table, but where it lies is not known")
-        return replace(plan, alignment=poses[part],
-                       disassembly_dir=direction_at(plan.alignment, plan.disassembly_dir, poses[part]))
+        M = poses[part]
+        direction = direction_at(plan.alignment, plan.disassembly_dir, M) if task.resting_direction is None \
+            else M[:3, :3] @ task.resting_direction
+        return replace(plan, alignment=M, disassembly_dir=direction)
 
     # -- execution -----------------------------------------------------------------------------------
     def run(self) -> Run:
@@ -118,7 +121,7 @@ class PickSkill(Skill):
         if (turn := self._piece_to_turn(choice, plan, active)) is not None:
             return (yield from self._turn(choice, turn))
         if (rest := self._piece_to_rest(choice, plan, active)) is not None:
-            return (yield from self._rest(choice, *rest))
+            return (yield from self._rest(choice, plan, *rest))
         chosen = choice.grasps
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
@@ -221,55 +224,87 @@ class PickSkill(Skill):
         ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
         outcome = yield from turn_seam_down(ctx, p, chosen, widths, pose, ctx.task.imaginary_points[grasp.part],
-                                            seam, self._start_pose(arm), self._gap_problem)
+                                            seam, self._start_pose(arm), self._gap_problem,
+                                            self._held_pose(grasp.part))
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 
     def _piece_to_rest(self, choice: GraspChoice, plan: AssemblyPlan, active: list[str]
-                       ) -> tuple[str, np.ndarray, np.ndarray] | None:
-        """(arm, its piece's pose, where its seam faces) of the piece to set down for the table to hold
-        (skills/pick/rest.py), None to pick as chosen: only while no piece is held or rests, tries are left
-        (`max_rests`), one arm's hand meets the other piece whatever grasp it takes while the other arm has a
-        grasp that clears, and the first arm's piece lies with its seam `rest_min_deg` or more from facing down (within
-        180 - rest_min_deg of up: the other piece comes down onto it)."""
+                       ) -> tuple[str, dict[str, np.ndarray], list[Spot]] | None:
+        """(arm, where the pieces lie, the spots to set its piece down at) of the piece to set down for the
+        table to hold (skills/pick/rest.py), None to pick as chosen: only while no piece is held or rests,
+        tries are left (`max_rests`), one arm's hand meets the other piece whatever grasp it takes while the
+        other arm has a grasp that clears, the first arm's piece lies with its seam `rest_min_deg` or more
+        from facing down (within 180 - rest_min_deg of up: the other piece comes down onto it), and there
+        is a spot where the other arm reaches it (`reached_spots`)."""
         ctx, p = self.ctx, self.params
         if ctx.task.resting or ctx.task.rest_tries >= p.max_rests or len(active) < len(ctx.arms):
             return None
         poses = self.piece_poses()
         for arm, other in (ctx.arms, ctx.arms[::-1]):
             part = ctx.task.parts.get(arm)
-            if part not in poses or choice.clears_pieces[arm] or not choice.clears_pieces[other]:
+            if part not in poses or ctx.task.parts.get(other) not in poses or choice.clears_pieces[arm] \
+                    or not choice.clears_pieces[other]:
                 continue
             seam = seam_direction(plan, ctx.arms, arm, poses[part])
-            if seam_off_down_deg(seam) >= p.rest_min_deg:
-                return arm, poses[part], seam
+            if seam_off_down_deg(seam) < p.rest_min_deg:
+                continue
+            first = p.rest_xy if p.rest_xy is not None else ctx.cfg.scene.table.center_xy
+            base = next(a.base.xyz[:2] for a in ctx.cfg.arms if a.name == other)
+            spots = rest_spots(seam, np.asarray(first, dtype=float), np.asarray(base, dtype=float))
+            if reached := reached_spots(ctx, p, plan, arm, choice.grasps[arm], poses, spots):
+                return arm, poses, reached
+            ctx.log(f"pick: {part!r} lies seam-up, but wherever {arm} could set it down, {other} reaches neither "
+                    "the alignment pose above it nor the assembled pose; picking both", "WARN")
         return None
 
-    def _rest(self, choice: GraspChoice, arm: str, pose: np.ndarray, seam: np.ndarray) -> Run:
-        """Set one piece down for the table to hold, with the grasp chosen for it, its seam turned towards
-        the other arm where it faces sideways (`rest_yaws`), then fail the attempt: the retry plans again,
-        for the other arm alone."""
+    def _rest(self, choice: GraspChoice, plan: AssemblyPlan, arm: str, poses: dict[str, np.ndarray],
+              spots: list[Spot]) -> Run:
+        """Set one piece down for the table to hold, with the grasp chosen for it, at the first of `spots`
+        it reaches, then fail the attempt: the retry plans again, for the other arm alone. Where the piece
+        came to lie elsewhere (the fingers dragged it letting go, it tipped) and the other arm cannot bring
+        its piece onto it there, it does not count as resting: the retry plans for both arms again."""
         ctx, p = self.ctx, self.params
         chosen = {arm: choice.grasps[arm]}
         part = chosen[arm][0].part
+        pose = poses[part]
+        reaches = onto(ctx, p, plan, arm, poses)
         widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
-        site = np.asarray(p.rest_xy if p.rest_xy is not None else ctx.cfg.scene.table.center_xy, dtype=float)
         ctx.log(f"pick: {part!r} lies seam-up and {arm}'s hand would meet the other piece whatever grasp it takes; "
                 f"{arm} sets it down for the table to hold", "WARN")
         ctx.task.rest_tries += 1  # counted now: a try cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
-        other = next(a for a in ctx.cfg.arms if a.name != arm)
-        yaws = rest_yaws(seam, site, np.asarray(other.base.xyz[:2], dtype=float))
 
-        def poses(X_WG: np.ndarray, X_WP: np.ndarray) -> list[tuple[np.ndarray, str]]:
-            return rest_poses(X_WG, X_WP, ctx.task.imaginary_points[part], site, ctx.cfg.scene.table.top_z,
-                              p.turn_drop_m, yaws)
-        outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, poses, self._start_pose(arm),
-                                              self._gap_problem)
+        def hand_poses(X_WG: np.ndarray, X_WP: np.ndarray) -> list[tuple[np.ndarray, str]]:
+            return rest_poses(X_WG, X_WP, ctx.task.imaginary_points[part], spots, ctx.cfg.scene.table.top_z,
+                              p.turn_drop_m, lay=pose)  # upright again, as it lay, if it turned in the hand
+        outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, hand_poses, self._start_pose(arm),
+                                              self._gap_problem, self._held_pose(part))
+        if placed:
+            lies = self.piece_poses((yield from self._settled_observation([part]))).get(part)
+            if lies is not None and not reaches(lies):
+                outcome += "; it came to lie where the other arm cannot bring its piece onto it"
+                placed = False
         if placed:
             ctx.task.resting[arm] = part
+            ctx.task.resting_direction = plan.alignment[:3, :3].T @ (plan.disassembly_dir /
+                                                                     np.linalg.norm(plan.disassembly_dir))
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"{part!r} lay seam-up, in the way of any hand on it; {arm}: {outcome}")
+
+    def held_pose(self, arm: str, part: str, carried: np.ndarray) -> np.ndarray:
+        """Where the piece `arm` holds lies now, as this implementation measures it: by default `carried`
+        (its pose on the table carried with the hand since the grasp: a rigid grasp)."""
+        return carried
+
+    def _held_pose(self, part: str) -> HeldPose:
+        """`held_pose` for `part`, logging how far the piece turned in the hand (set_down's `held`)."""
+        def held(arm: str, carried: np.ndarray) -> np.ndarray:
+            X_WP = self.held_pose(arm, part, carried)
+            dp, dq = pose_error(X_WP, carried)
+            self.ctx.log(f"pick: {part!r} hangs {dp * 1000:.0f} mm / {dq:.0f} deg off where the hand carried it")
+            return X_WP
+        return held
 
     def _start_pose(self, arm: str) -> np.ndarray:
         return np.asarray(next(a.q0 for a in self.ctx.cfg.arms if a.name == arm), dtype=float)
@@ -378,6 +413,21 @@ class HeuristicPick(PickSkill):
                 on_table[parts[arm]] = self.ctx.tcp_pose(arm) @ inverse(closed[arm]) @ on_table[parts[arm]]
         return on_table
 
+    def held_pose(self, arm: str, part: str, carried: np.ndarray) -> np.ndarray:
+        """The camera's view of the held piece registered near where the hand carried it; `carried` where the
+        hand hides it or the view does not fit (skills/piece_poses.register_held)."""
+        try:
+            seen = observe_parts(self.ctx, [part]).parts[part]
+        except (PlanningError, KeyError) as exc:
+            self.ctx.log(f"pick: {part!r} in {arm}'s hand not measured ({exc}); carried with the hand", "WARN")
+            return carried
+        X_WP, rms = register_held(self.ctx, part, seen, carried, self.params.max_icp_rms_m)
+        if X_WP is None:
+            self.ctx.log(f"pick: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m; "
+                         "carried with the hand", "WARN")
+            return carried
+        return X_WP
+
 
 class FittedPick(HeuristicPick):
     """A pick whose plan comes from another planner (`proposer`), its grasps fitted to the hand
@@ -432,3 +482,6 @@ class OraclePick(PickSkill):
 
     def piece_poses(self, obs: Observation | None = None) -> dict[str, np.ndarray]:
         return self.ctx.truth.object_poses() if self.ctx.truth is not None else {}
+
+    def held_pose(self, arm: str, part: str, carried: np.ndarray) -> np.ndarray:
+        return self.ctx.truth.object_poses()[part] if self.ctx.truth is not None else carried

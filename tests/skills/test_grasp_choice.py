@@ -46,7 +46,7 @@ def setup(monkeypatch):
     plan.grasps.update({arm: c[0] for arm, c in plan.candidates.items()})
     logged, asked = [], []
     ctx = SimpleNamespace(task=SimpleNamespace(tried_grasps={}, parts={"left": "piece_0", "right": "piece_1"},
-                                               imaginary_points={}, plan=None),
+                                               imaginary_points={}, plan=None, resting={}),
                           log=lambda msg, level="INFO": logged.append(msg))
     monkeypatch.setattr(grasp_choice, "reach_grasp", lambda ctx, params, arm, grasp: (np.zeros(7),) * 3)
     fits: dict[tuple[int, int], int] = {}
