@@ -31,11 +31,11 @@ from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
-from skills.align.reach import MEETS
+from skills.align.reach import MEETS, goals_at
 from skills.align.targets import direction_at
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated
-from skills.motion import close_grippers, move_until_blocked, solve_ik_within_limits
+from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
@@ -70,16 +70,38 @@ class PickSkill(Skill):
         task = self.ctx.task
         if task.plan is None:
             obs = replace(obs, poses=self.piece_poses(obs))
-            plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
+            try:
+                plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
+            except PlanningError as exc:
+                if not task.resting or task.resting_direction is None:
+                    raise
+                self.ctx.log(f"pick: no plan for both pieces ({exc}); the moving arm's grasps alone", "WARN")
+                plan = self._plan_moving_arm(obs)
             if task.resting:
                 plan = self._onto_resting(plan, obs.poses)
             task.plan = plan
             task.plan_observation = obs
-            task.parts = {arm: g.part for arm, g in plan.grasps.items()}
+            task.parts = {**task.parts, **{arm: g.part for arm, g in plan.grasps.items()}}
             for arm, options in plan.candidates.items():
                 log_grasps(self.ctx, f"/world/plan/grasp_candidates/{arm}", options, (240, 200, 60))
             self.ctx.log(f"pick: plan from '{plan.source}': direction {np.round(plan.disassembly_dir, 3).tolist()}")
         return task.plan
+
+    def _plan_moving_arm(self, obs: Observation) -> AssemblyPlan:
+        """Where the table holds a piece and the planner found no plan for both (no grasp on the piece lying
+        there, which no hand takes now): the moving arm's candidates alone (`Policy.regrasp`), for bringing
+        its piece onto the other along the direction the set-down was chosen by."""
+        task = self.ctx.task
+        (part,) = task.resting.values()
+        (arm,) = task.moving(self.ctx.arms)
+        if part not in obs.poses:
+            raise PlanningError(f"{part!r} rests on the table, but where it lies is not known")
+        M = obs.poses[part]
+        onto = AssemblyPlan(grasps={}, disassembly_dir=M[:3, :3] @ task.resting_direction, alignment=M)
+        candidates = self.planner().regrasp(obs, onto, arm, task.parts[arm], self.ctx.rng)
+        if not candidates:
+            raise PlanningError(f"no grasp candidate for {arm} on {task.parts[arm]!r}")
+        return replace(onto, grasps={arm: candidates[0]}, candidates={arm: candidates}, source=self.planner().name)
 
     def _onto_resting(self, plan: AssemblyPlan, poses: dict[str, np.ndarray]) -> AssemblyPlan:
         """A plan for two held pieces made into one for bringing a piece onto the piece the table holds
@@ -164,6 +186,10 @@ class PickSkill(Skill):
         holding = [arm for arm in active if failures[arm] is None]
         for arm, why in (yield from self._hold_test(holding)).items():
             failures[arm] = why
+        for arm, why in self._out_of_reach_onto_resting([arm for arm in holding if failures[arm] is None],
+                                                        plan).items():
+            failures[arm] = why
+            yield from self._put_back(arm, chosen[arm])
         for arm in active:
             if failures[arm] is None:
                 grasped[arm] = chosen[arm][0]
@@ -175,6 +201,39 @@ class PickSkill(Skill):
             yield from move_until_blocked(ctx, {arm: self._start_pose(arm) for arm in bad}, p.speed)
             return Result.fail("; ".join(bad.values()))
         return Result.ok(self._holding())
+
+    def _out_of_reach_onto_resting(self, arms: list[str], plan: AssemblyPlan) -> dict[str, str]:
+        """Where the table holds a piece: arm -> why, for each of `arms` whose piece hangs in the hand so that
+        the arm reaches neither the pose above the piece on the table nor the assembled pose (a piece turned
+        in the grip on the lift, 42 deg on the heuristic's seed 21; `align` has no other pose to try there,
+        so the grasp is not carried: the retry takes another)."""
+        ctx, p = self.ctx, self.params
+        if not ctx.task.resting or ctx.task.plan_observation is None:
+            return {}
+        seen = ctx.task.plan_observation.poses
+        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+        out = {}
+        for arm in arms:
+            part = ctx.task.parts[arm]
+            if part not in seen:
+                continue
+            carried = ctx.tcp_pose(arm) @ inverse(ctx.task.tcp_at_grasp[arm]) @ seen[part]
+            X_WP = self.held_pose(arm, part, carried)
+            in_hand = {arm: inverse(ctx.tcp_pose(arm)) @ X_WP}
+            at_gap = goals_at(ctx, plan.alignment, direction, p.alignment_gap_m, in_hand)
+            if at_gap is None or goals_at(ctx, plan.alignment, direction, 0.0, in_hand, at_gap) is None:
+                out[arm] = (f"{arm}: {part!r} hangs {pose_error(X_WP, carried)[1]:.0f} deg off the grasp, where the "
+                            "arm cannot bring it onto the piece on the table; put back")
+        return out
+
+    def _put_back(self, arm: str, chosen: tuple) -> Generator[None, None, None]:
+        """Lower the held piece back to where it was grasped (chosen: grasp, q_pre, q_grasp, q_hover), let go
+        and back off to the pre-grasp."""
+        ctx, p = self.ctx, self.params
+        _, q_pre, q_grasp, _ = chosen
+        yield from move_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
+        yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
+        yield from move_until_blocked(ctx, {arm: q_pre}, p.approach_speed)
 
     def _holding(self) -> str:
         task = self.ctx.task
