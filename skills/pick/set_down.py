@@ -25,12 +25,12 @@ HeldPose = Callable[[str, np.ndarray], np.ndarray]
 
 def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
              poses: SetDownPoses, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None],
-             held: HeldPose) -> Generator[None, None, tuple[str, bool]]:
+             held: HeldPose | None = None) -> Generator[None, None, tuple[str, bool]]:
     """Pick the piece (at X_WP, its model frame) with the one arm's grasp in `chosen` (its joint goals as
     `choose_grasps` found them; `widths`: the opening, skills/pick/approach.py), lift it `turn_lift_m`,
-    measure where the piece hangs in the hand (`held`: a friction grasp lets it turn on the lift, by up to
-    45 deg on a rim grasp, and set down as it hangs it topples), set it down at the first of `poses` (at most
-    `turn_poses` of them) the arm reaches from above, let go and go back to `q_start`.
+    measure where the piece hangs in the hand (`held`, None: carried rigidly; a friction grasp lets it turn on
+    the lift, by up to 45 deg on a rim grasp, and set down as it hangs it topples), set it down at the first
+    of `poses` (at most `turn_poses` of them) the arm reaches from above, let go and go back to `q_start`.
     `gap_problem(arm, when)`: pick's grasp check (what is wrong with the finger gap, None if it holds).
     Returns (what happened, for the log and the attempt's reason; whether the piece was set down where
     asked)."""
@@ -50,9 +50,10 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str,
     if q_lift is not None:
         yield from move_until_blocked(ctx, {arm: q_lift}, p.lift_speed, accel=p.lift_accel)
     seed = q_lift if q_lift is not None else q_grasp
-    yield from ctx.wait(p.settle_s)  # the piece stops swinging in the grip
+    if held is not None:
+        yield from ctx.wait(p.settle_s)  # the piece stops swinging in the grip
     X_now = ctx.tcp_pose(arm)
-    X_WP_now = held(arm, X_now @ in_hand)
+    X_WP_now = X_now @ in_hand if held is None else held(arm, X_now @ in_hand)
     goal = None
     for k, (X_WG, what) in enumerate(poses(X_now, X_WP_now)[:p.turn_poses]):
         above = translated(X_WG, np.array([0.0, 0.0, p.turn_lift_m / 2]))
@@ -68,7 +69,8 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str,
         k, outcome, q_above, q_place = goal
         yield from move_until_blocked(ctx, {arm: q_above}, p.lift_speed, accel=p.lift_accel)
         yield from move_until_blocked(ctx, {arm: q_place}, p.approach_speed, accel=p.lift_accel)
-        yield from _corrected(ctx, p, arm, k, poses, held, inverse(X_now) @ X_WP_now, q_place)
+        if held is not None:
+            yield from _corrected(ctx, p, arm, k, poses, held, inverse(X_now) @ X_WP_now, q_place)
     yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
     back = translated(ctx.tcp_pose(arm), -p.pregrasp_m * ctx.tcp_pose(arm)[:3, 2])
     q_back = solve_ik_within_limits(ctx, arm, back, ctx.state(arm).q)

@@ -41,7 +41,7 @@ from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
-from skills.pick.rest import Spot, onto, reached_spots, rest_poses, rest_spots
+from skills.pick.rest import TIPPED_DEG, Spot, onto, reached_spots, rest_poses, rest_spots, tipped_deg
 from skills.pick.set_down import HeldPose, set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_held, register_on_table
@@ -283,8 +283,7 @@ class PickSkill(Skill):
         ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
         outcome = yield from turn_seam_down(ctx, p, chosen, widths, pose, ctx.task.imaginary_points[grasp.part],
-                                            seam, self._start_pose(arm), self._gap_problem,
-                                            self._held_pose(grasp.part))
+                                            seam, self._start_pose(arm), self._gap_problem)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
 
@@ -321,8 +320,9 @@ class PickSkill(Skill):
               spots: list[Spot]) -> Run:
         """Set one piece down for the table to hold, with the grasp chosen for it, at the first of `spots`
         it reaches, then fail the attempt: the retry plans again, for the other arm alone. Where the piece
-        came to lie elsewhere (the fingers dragged it letting go, it tipped) and the other arm cannot bring
-        its piece onto it there, it does not count as resting: the retry plans for both arms again."""
+        fell over (tipped more than `TIPPED_DEG`) and the other arm cannot bring its piece onto it there, it
+        does not count as resting: the retry plans for both arms again (a check on every set-down, against
+        the grasps planned before it, lost episodes whose new plan reached)."""
         ctx, p = self.ctx, self.params
         chosen = {arm: choice.grasps[arm]}
         part = chosen[arm][0].part
@@ -341,8 +341,9 @@ class PickSkill(Skill):
                                               self._gap_problem, self._held_pose(part))
         if placed:
             lies = self.piece_poses((yield from self._settled_observation([part]))).get(part)
-            if lies is not None and not reaches(lies):
-                outcome += "; it came to lie where the other arm cannot bring its piece onto it"
+            if lies is not None and tipped_deg(pose, lies) > TIPPED_DEG and not reaches(lies):
+                outcome += (f"; it fell over ({tipped_deg(pose, lies):.0f} deg), where the other arm cannot bring its "
+                            "piece onto it")
                 placed = False
         if placed:
             ctx.task.resting[arm] = part

@@ -21,7 +21,7 @@ from skills.geometry import translated, unit_or_zero
 from skills.hand import HAND_CORNERS
 from skills.pick.grasp_choice import Choice
 from skills.pick.params import PickParams
-from skills.pick.set_down import HeldPose, set_down
+from skills.pick.set_down import set_down
 
 DOWN = np.array([0.0, 0.0, -1.0])
 FRACTIONS = (1.0, 0.75, 0.5)  # of the turn, tried in turn until the arm reaches the pose
@@ -98,17 +98,17 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
 
 def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
                    points_P: np.ndarray, seam_W: np.ndarray, q_start: np.ndarray,
-                   gap_problem: Callable[[str, str], str | None], held: HeldPose) -> Generator[None, None, str]:
+                   gap_problem: Callable[[str, str], str | None]) -> Generator[None, None, str]:
     """Pick the piece with the one arm's grasp in `chosen`, turn it seam-down and set it down (`placements`),
-    let go and go back to `q_start` (skills/pick/set_down.py; `held`: where the piece hangs in the hand).
+    let go and go back to `q_start` (skills/pick/set_down.py). The piece counts as carried rigidly: the
+    placements from a measured in-hand pose lost turns that had worked (the heuristic's seeds 3 and 5).
     Returns what happened, for the log and the attempt's reason."""
     part = next(iter(chosen.values()))[0].part
 
     def poses(X_now: np.ndarray, X_WP_now: np.ndarray) -> list[tuple[np.ndarray, str]]:
-        seam_now = X_WP_now[:3, :3] @ X_WP[:3, :3].T @ seam_W  # turned with the piece in the hand
         return [(place.X_WG, f"turned {part!r} by {place.turn_deg:.0f} deg and set it down, its seam "
                              f"{place.seam_off_down_deg:.0f} deg from facing down")
-                for place in placements(X_now, X_WP_now, points_P, seam_now, ctx.cfg.scene.table.top_z, p.turn_drop_m,
+                for place in placements(X_now, X_WP_now, points_P, seam_W, ctx.cfg.scene.table.top_z, p.turn_drop_m,
                                         p.turn_max_drop_m, p.turn_max_off_deg)]
-    outcome, _ = yield from set_down(ctx, p, chosen, widths, X_WP, poses, q_start, gap_problem, held)
+    outcome, _ = yield from set_down(ctx, p, chosen, widths, X_WP, poses, q_start, gap_problem)
     return outcome
