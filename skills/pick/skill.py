@@ -204,9 +204,9 @@ class PickSkill(Skill):
 
     def _out_of_reach_onto_resting(self, arms: list[str], plan: AssemblyPlan) -> dict[str, str]:
         """Where the table holds a piece: arm -> why, for each of `arms` whose piece hangs in the hand so that
-        the arm reaches neither the pose above the piece on the table nor the assembled pose (a piece turned
-        in the grip on the lift, 42 deg on the heuristic's seed 21; `align` has no other pose to try there,
-        so the grasp is not carried: the retry takes another)."""
+        the arm does not reach the pose above the piece on the table (a piece turned in the grip on the lift,
+        42 deg on the heuristic's seed 21; `align` has no other pose to try there, so the grasp is not
+        carried: the retry takes another)."""
         ctx, p = self.ctx, self.params
         if not ctx.task.resting or ctx.task.plan_observation is None:
             return {}
@@ -220,8 +220,7 @@ class PickSkill(Skill):
             carried = ctx.tcp_pose(arm) @ inverse(ctx.task.tcp_at_grasp[arm]) @ seen[part]
             X_WP = self.held_pose(arm, part, carried)
             in_hand = {arm: inverse(ctx.tcp_pose(arm)) @ X_WP}
-            at_gap = goals_at(ctx, plan.alignment, direction, p.alignment_gap_m, in_hand)
-            if at_gap is None or goals_at(ctx, plan.alignment, direction, 0.0, in_hand, at_gap) is None:
+            if goals_at(ctx, plan.alignment, direction, p.alignment_gap_m, in_hand) is None:
                 out[arm] = (f"{arm}: {part!r} hangs {pose_error(X_WP, carried)[1]:.0f} deg off the grasp, where the "
                             "arm cannot bring it onto the piece on the table; put back")
         return out
