@@ -28,7 +28,6 @@ LEVEL = 0.2  # a seam whose horizontal part is shorter than this (of its unit le
 # Sites tried, from the first (`rest_xy`, default the table's centre): (towards the other arm's base, across) m.
 SITE_SHIFTS_M = ((0.0, 0.0), (0.1, 0.0), (0.0, 0.1), (0.0, -0.1), (0.2, 0.0))
 SPOTS = 3  # spots kept for the set-down (the arm takes the first it reaches with the piece lifted)
-TIPPED_DEG = 30.0  # a piece set down tipped further than this from how it lay has fallen over
 
 Spot = tuple[np.ndarray, int]  # (site xy, turn about the vertical in deg)
 
@@ -69,11 +68,6 @@ def rest_pose(X_WP: np.ndarray, points_P: np.ndarray, spot: Spot, table_z: float
     X[:2, 3] += np.asarray(site, dtype=float) - centre[:2]
     X[2, 3] += table_z + drop_m - float(points_W[:, 2].min())  # a turn about the vertical keeps the heights
     return X
-
-
-def tipped_deg(lay: np.ndarray, lies: np.ndarray) -> float:
-    """How far a piece that lay at `lay` is tipped lying at `lies` (deg; a turn about the vertical is none)."""
-    return float(np.degrees(np.arccos(np.clip((lies[:3, :3] @ lay[:3, :3].T)[2, 2], -1.0, 1.0))))
 
 
 def rest_poses(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, spots: list[Spot], table_z: float,

@@ -41,7 +41,7 @@ from skills.pick.approach import approach, opening_widths
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
-from skills.pick.rest import TIPPED_DEG, Spot, onto, reached_spots, rest_poses, rest_spots, tipped_deg
+from skills.pick.rest import Spot, reached_spots, rest_poses, rest_spots
 from skills.pick.set_down import HeldPose, set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_held, register_on_table
@@ -318,15 +318,11 @@ class PickSkill(Skill):
     def _rest(self, choice: GraspChoice, plan: AssemblyPlan, arm: str, poses: dict[str, np.ndarray],
               spots: list[Spot]) -> Run:
         """Set one piece down for the table to hold, with the grasp chosen for it, at the first of `spots`
-        it reaches, then fail the attempt: the retry plans again, for the other arm alone. Where the piece
-        fell over (tipped more than `TIPPED_DEG`) and the other arm cannot bring its piece onto it there, it
-        does not count as resting: the retry plans for both arms again (a check on every set-down, against
-        the grasps planned before it, lost episodes whose new plan reached)."""
+        it reaches, then fail the attempt: the retry plans again, for the other arm alone."""
         ctx, p = self.ctx, self.params
         chosen = {arm: choice.grasps[arm]}
         part = chosen[arm][0].part
         pose = poses[part]
-        reaches = onto(ctx, p, plan, arm, poses)
         widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
         ctx.log(f"pick: {part!r} lies seam-up and {arm}'s hand would meet the other piece whatever grasp it takes; "
                 f"{arm} sets it down for the table to hold", "WARN")
@@ -338,12 +334,6 @@ class PickSkill(Skill):
                               p.turn_drop_m, lay=pose)  # upright again, as it lay, if it turned in the hand
         outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, hand_poses, self._start_pose(arm),
                                               self._gap_problem, self._held_pose(part))
-        if placed:
-            lies = self.piece_poses((yield from self._settled_observation([part]))).get(part)
-            if lies is not None and tipped_deg(pose, lies) > TIPPED_DEG and not reaches(lies):
-                outcome += (f"; it fell over ({tipped_deg(pose, lies):.0f} deg), where the other arm cannot bring its "
-                            "piece onto it")
-                placed = False
         if placed:
             ctx.task.resting[arm] = part
             ctx.task.resting_direction = plan.alignment[:3, :3].T @ (plan.disassembly_dir /

@@ -142,16 +142,3 @@ def test_only_spots_where_both_arms_reach_are_kept_in_their_order(cell):
     spots = [(np.array([0.0, 1.3]), 0), (np.zeros(2), 90), (np.zeros(2), 0)]  # the first beyond both arms
     assert [yaw for _, yaw in reached_spots(ctx, PickParams(), plan, "left", chosen, poses, spots)] == [90, 0]
 
-
-def test_a_turn_about_the_vertical_is_no_tip_and_a_piece_on_its_side_is_tipped_a_quarter():
-    from skills.geometry import rotation_about
-    from skills.pick.rest import tipped_deg
-
-    lay = np.eye(4)
-    lay[:3, :3] = rotation_about(np.array([1.0, 0.0, 0.0]), 0.3)  # it lay tilted
-    turned = lay.copy()
-    turned[:3, :3] = rotation_about(np.array([0.0, 0.0, 1.0]), 2.0) @ lay[:3, :3]
-    assert tipped_deg(lay, turned) == pytest.approx(0.0, abs=1e-6)
-    fallen = lay.copy()
-    fallen[:3, :3] = rotation_about(np.array([0.0, 1.0, 0.0]), np.pi / 2) @ lay[:3, :3]
-    assert tipped_deg(lay, fallen) == pytest.approx(90.0, abs=1e-6)
