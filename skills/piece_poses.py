@@ -2,7 +2,8 @@
 onto its observed cloud (perception/registration.py). The camera-based implementations (heuristic,
 service) use it three times: `pick` checks grasps against the complete piece (the camera sees only its
 top) and the hands' clearance once assembled; `align` carries it through the hand's motion since the
-grasp (paper eq. 2) to seed the in-hand measurement."""
+grasp (paper eq. 2) to seed the in-hand measurement. And where a piece is held (`register_held`): `align`'s
+in-hand measurement, and `pick`'s of a piece it sets down or brings onto the piece on the table."""
 from __future__ import annotations
 
 import numpy as np
