@@ -49,8 +49,9 @@ class TaskState:
     resting: dict[str, str] = field(default_factory=dict)  # arm -> the piece it set down for the table to hold
     # (skills/pick/rest.py): that piece stays where it lies, the other is brought onto it
     rest_tries: int = 0  # ... how often `pick` tried that so far
-    # ... the disassembly direction (object frame) its place was chosen by: the plans after it keep it, so that
-    # the other arm aligns along the line the choice checked (a heuristic's new estimate would differ)
+    # ... the disassembly direction (object frame) its place was chosen by, set with `resting`: the plans after
+    # it keep it, so that the other arm aligns along the line the choice checked (a heuristic's new estimate
+    # would differ)
     resting_direction: np.ndarray | None = None
     in_hand_measured: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # ^ arm -> (TCP pose at its grasp, the latest measured X_G_P)

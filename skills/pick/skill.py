@@ -32,9 +32,8 @@ from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.align.reach import MEETS, goals_at
-from skills.align.targets import direction_at
 from skills.base import Result, Run, Skill
-from skills.geometry import inverse, pose_error, translated
+from skills.geometry import inverse, pose_error, translated, unit
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach, opening_widths
@@ -73,7 +72,7 @@ class PickSkill(Skill):
             try:
                 plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
             except PlanningError as exc:
-                if not task.resting or task.resting_direction is None:
+                if not task.resting:
                     raise
                 self.ctx.log(f"pick: no plan for both pieces ({exc}); the moving arm's grasps alone", "WARN")
                 plan = self._plan_moving_arm(obs)
@@ -106,15 +105,13 @@ class PickSkill(Skill):
     def _onto_resting(self, plan: AssemblyPlan, poses: dict[str, np.ndarray]) -> AssemblyPlan:
         """A plan for two held pieces made into one for bringing a piece onto the piece the table holds
         (skills/pick/rest.py): the alignment pose M is where that piece lies (its model frame), the
-        disassembly direction turned with it (the one its place was chosen by, where known)."""
+        disassembly direction the one its place was chosen by, turned with it."""
         task = self.ctx.task
         (part,) = task.resting.values()
         if part not in poses:
             raise PlanningError(f"{part!r} rests on the table, but where it lies is not known")
         M = poses[part]
-        direction = direction_at(plan.alignment, plan.disassembly_dir, M) if task.resting_direction is None \
-            else M[:3, :3] @ task.resting_direction
-        return replace(plan, alignment=M, disassembly_dir=direction)
+        return replace(plan, alignment=M, disassembly_dir=M[:3, :3] @ task.resting_direction)
 
     # -- execution -----------------------------------------------------------------------------------
     def run(self) -> Run:
@@ -211,7 +208,7 @@ class PickSkill(Skill):
         if not ctx.task.resting or ctx.task.plan_observation is None:
             return {}
         seen = ctx.task.plan_observation.poses
-        direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+        direction = unit(plan.disassembly_dir)
         out = {}
         for arm in arms:
             part = ctx.task.parts[arm]
@@ -336,8 +333,7 @@ class PickSkill(Skill):
                                               self._gap_problem, self._held_pose(part))
         if placed:
             ctx.task.resting[arm] = part
-            ctx.task.resting_direction = plan.alignment[:3, :3].T @ (plan.disassembly_dir /
-                                                                     np.linalg.norm(plan.disassembly_dir))
+            ctx.task.resting_direction = plan.alignment[:3, :3].T @ unit(plan.disassembly_dir)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"{part!r} lay seam-up, in the way of any hand on it; {arm}: {outcome}")
 
