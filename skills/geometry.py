@@ -16,6 +16,12 @@ def unit_or_zero(v: np.ndarray) -> np.ndarray:
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.cross of 3-vectors (..., 3), the same products and differences, without its overhead."""
+    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues: rotation by `angle` rad about unit `axis`."""
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])

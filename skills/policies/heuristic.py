@@ -27,7 +27,7 @@ from hw.panda.limits import GRIPPER_WIDTH_MAX
 from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
 from perception.observation import Observation, PartCloud
-from skills.geometry import rotation_about, rotation_between, unit
+from skills.geometry import cross, rotation_about, rotation_between, unit
 from skills.hand import (FINGER_LEN, FINGER_THICK, HAND_CLEARANCE_M, PAD_HALF_X, PAD_HALF_Z, PALM_DEPTH, PALM_HALF_X,
                          PALM_HALF_Y, PointSets, assembly_sweep, clear_once_assembled, contacts_hold_without_pivot,
                          on_own_side, pad_contacts, pregrasp_widths)
@@ -293,13 +293,7 @@ def _turn_rotations(approach: np.ndarray, x_axis: np.ndarray, count: int, step_d
     k = np.array([[0, -approach[2], approach[1]], [approach[2], 0, -approach[0]], [-approach[1], approach[0], 0]])
     turns = np.eye(3) + sin[:, None, None] * k + np.matmul((1 - cos)[:, None, None] * k, k)
     x_k = np.matmul(turns, x_axis)
-    return np.stack([x_k, _cross(approach, x_k), np.broadcast_to(approach, x_k.shape)], axis=-1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """np.cross of 3-vectors (..., 3), the same products and differences, without its overhead."""
-    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    return np.stack([x_k, cross(approach, x_k), np.broadcast_to(approach, x_k.shape)], axis=-1)
 
 
 class HeuristicPolicy(Policy):

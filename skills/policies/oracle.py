@@ -20,19 +20,25 @@ from collections.abc import Callable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from scipy.spatial import cKDTree
 
 from hw.backend import GroundTruth
 from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
-from skills.geometry import rotation_about, rotation_between, sample_surface, unit
+from skills.geometry import cross, rotation_about, rotation_between, sample_surface, unit
 from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, HAND_ROOM_M, PAD_HALF_X,
-                         PAD_HALF_Z, PALM_HALF_X, PALM_HALF_Y, hands_collide, held_finger_half, holds_without_pivot,
-                         points_in_hand, pregrasp_width)
+                         PAD_HALF_Z, PALM_HALF_X, PALM_HALF_Y, PointSets, contacts_hold_without_pivot, hands_collide,
+                         held_finger_half, pad_contacts, points_in_hand, pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
 PAIR_POOL = 3  # grasps scored per arm, in multiples of n_candidates, among which to find pairs that clear
+DEPTHS_M = (0.008, 0.014, 0.02)  # how far past the contact point along the approach the TCP is tried
+# Every point between the pads (the box |x| <= PAD_HALF_X, |y| < FINGER_OPEN_HALF, |z| <= PAD_HALF_Z about the
+# TCP) of a grasp at any of DEPTHS_M lies within this of the TCP at MID_DEPTH_M.
+MID_DEPTH_M = (DEPTHS_M[0] + DEPTHS_M[-1]) / 2
+NEAR_PADS_M = float(np.linalg.norm([PAD_HALF_X, FINGER_OPEN_HALF, PAD_HALF_Z])) + (DEPTHS_M[-1] - MID_DEPTH_M) + 1e-6
 
 
 class OracleParams(BaseModel):
@@ -162,6 +168,7 @@ class OraclePolicy(Policy):
         centre = np.mean([np.asarray(p.com, float) for p in self.asset.pieces[:2]], axis=0)
         seam = (float(behind_w @ (X_WP[:3, :3] @ centre + X_WP[:3, 3])), behind_w)  # the plane between the pieces
         size = float(np.linalg.norm(mesh.extents))
+        tree = cKDTree(cloud_w)
         scored: list[tuple[float, GraspPose, tuple[float, float]]] = []
         for contact, normal in zip(contacts_w, normals_w):
             for approach in self._approaches(normal, behind_w):
@@ -169,17 +176,16 @@ class OraclePolicy(Policy):
                 if behind < self.params.min_behind and not relaxed:
                     continue
                 x0 = unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
-                for depth in (0.008, 0.014, 0.02):
-                    for angle in np.radians(np.arange(0, 180, 30)):
-                        x = rotation_about(approach, angle) @ x0
-                        X = np.eye(4)
-                        X[:3, :3] = np.column_stack([x, np.cross(approach, x), approach])
-                        X[:3, 3] = contact + depth * approach
-                        scored_span = self._score(X, cloud_w, cloud_nw, other_w, com_w, size, alignment, X_WP,
-                                                  behind, None if relaxed else seam, arm)
-                        if scored_span is not None:
-                            score, span = scored_span
-                            scored.append((score, GraspPose(part, X, contact, score), span))
+                poses = self._grasp_poses(contact, approach, x0)
+                near = tree.query_ball_point(contact + MID_DEPTH_M * approach, NEAR_PADS_M)  # see NEAR_PADS_M
+                checked = self._pads_hold(poses, cloud_w[near], cloud_nw[near], squeeze_matters=not relaxed)
+                for X, (between, span, squeeze) in zip(poses, checked):
+                    if between is None:
+                        continue
+                    score = self._score(X, between, span, squeeze, cloud_w, other_w, com_w, size, alignment, X_WP,
+                                        behind, None if relaxed else seam, arm)
+                    if score is not None:
+                        scored.append((score, GraspPose(part, X, contact, score), span))
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
             return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True, keep=keep)
         if not scored:
@@ -253,26 +259,53 @@ class OraclePolicy(Policy):
                 out.append(a)
         return out
 
-    def _score(self, X_WG: np.ndarray, cloud_w: np.ndarray, normals_w: np.ndarray, other_w: np.ndarray,
-               com_w: np.ndarray, size: float,
+    @staticmethod
+    def _grasp_poses(contact: np.ndarray, approach: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        """(len(DEPTHS_M) * 6, 4, 4): the TCP poses tried for one contact point and approach: each depth past
+        the contact, the finger line turned about the approach in 30 deg steps."""
+        turns = [rotation_about(approach, angle) @ x0 for angle in np.radians(np.arange(0, 180, 30))]
+        rotations = [np.column_stack([x, cross(approach, x), approach]) for x in turns]
+        poses = np.tile(np.eye(4), (len(DEPTHS_M) * len(rotations), 1, 1))
+        poses[:, :3, :3] = np.tile(rotations, (len(DEPTHS_M), 1, 1))
+        poses[:, :3, 3] = contact + np.repeat(DEPTHS_M, len(rotations))[:, None] * approach
+        return poses
+
+    def _pads_hold(self, poses: np.ndarray, points_w: np.ndarray, normals_w: np.ndarray, squeeze_matters: bool
+                   ) -> list[tuple[np.ndarray | None, tuple[float, float], float]]:
+        """Per TCP pose (G, 4, 4), the checks of the material between the pads, which turn most grasps down,
+        all poses at once: (the points between the pads in the TCP frame, None if a check fails; their
+        (lowest, highest) y; the squeeze). Material between the pads, its width pinchable, pressed over an
+        area (no line to pivot about), squarely where `squeeze_matters`. `points_w`/`normals_w`: the piece's
+        points near the pads (NEAR_PADS_M)."""
+        R, t = poses[:, :3, :3], poses[:, :3, 3]
+        q = (points_w[None] - t[:, None]) @ R  # (G, P, 3) in each TCP frame
+        pads = (np.abs(q[..., 0]) <= PAD_HALF_X) & (np.abs(q[..., 2]) <= PAD_HALF_Z) & \
+            (np.abs(q[..., 1]) < FINGER_OPEN_HALF)  # between the fingers
+        y = q[..., 1]
+        lo = np.where(pads, y, np.inf).min(axis=1)
+        hi = np.where(pads, y, -np.inf).max(axis=1)
+        ok = (pads.sum(axis=1) >= 5) & (hi - lo >= MIN_SPAN_M) & (hi - lo <= 2 * FINGER_OPEN_HALF - 0.012)
+        owner, index = np.nonzero(pads & ok[:, None])
+        sets = PointSets(q[owner, index], owner, len(poses))
+        ok &= contacts_hold_without_pivot(pad_contacts(sets))  # else the piece would pivot about a line of pad points
+        squeeze = np.zeros(len(poses))
+        for g in np.flatnonzero(ok):
+            squeeze[g] = self._squeeze(q[g][pads[g], 1], np.abs(normals_w[pads[g]] @ R[g][:, 1]), lo[g], hi[g])
+        ok &= (squeeze >= self.params.min_squeeze) | (not squeeze_matters)  # else the closing fingers turn it
+        return [(q[g][pads[g]] if ok[g] else None, (float(lo[g]), float(hi[g])), float(squeeze[g]))
+                for g in range(len(poses))]
+
+    def _score(self, X_WG: np.ndarray, between: np.ndarray, span: tuple[float, float], squeeze: float,
+               cloud_w: np.ndarray, other_w: np.ndarray, com_w: np.ndarray, size: float,
                alignment: np.ndarray, X_WP: np.ndarray, behind: float, seam: tuple[float, np.ndarray] | None,
-               arm: str) -> tuple[float, tuple[float, float]] | None:
-        """(score, (lowest, highest) y of the material between the pads) of a grasp, None if it fails a check."""
+               arm: str) -> float | None:
+        """The score of a grasp whose pads hold (`_pads_hold`: `between`, `span`, `squeeze`), None if it
+        fails a check of the rest of the hand."""
         R, t = X_WG[:3, :3], X_WG[:3, 3]
-        p = (cloud_w - t) @ R  # piece points in the gripper frame
+        span_lo, span_hi = span
+        p = (cloud_w - t) @ R  # the whole piece in the gripper frame
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
-        pads = (np.abs(x) <= PAD_HALF_X) & (np.abs(z) <= PAD_HALF_Z) & (np.abs(y) < FINGER_OPEN_HALF)  # between the fingers
-        if pads.sum() < 5:
-            return None
-        span_lo, span_hi = y[pads].min(), y[pads].max()
-        if not MIN_SPAN_M <= span_hi - span_lo <= 2 * FINGER_OPEN_HALF - 0.012:
-            return None
-        if not holds_without_pivot(p[pads]):
-            return None  # material under one line of pad points: the piece would pivot about it
-        squeeze = self._squeeze(y[pads], np.abs(normals_w[pads] @ R[:, 1]), span_lo, span_hi)
-        if squeeze < self.params.min_squeeze and seam is not None:
-            return None  # the closing fingers would turn the piece on a slanted surface
-        open_half = pregrasp_width(p[pads]) / 2  # as far as `pick` opens the fingers for it
+        open_half = pregrasp_width(between) / 2  # as far as `pick` opens the fingers for it
         finger_band = (np.abs(x) <= PAD_HALF_X + 0.002) & (z >= -FINGER_LEN) & (z <= PAD_HALF_Z)
         if np.any(finger_band & (np.abs(y) >= open_half - 0.003) & (np.abs(y) <= open_half + FINGER_THICK)):
             return None  # the open fingers would land on the piece
@@ -296,7 +329,7 @@ class OraclePolicy(Policy):
             outward[2] = 0.0
             score += 0.5 * float(X_align[:3, 2] @ unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
-        return float(score), (float(span_lo), float(span_hi))
+        return float(score)
 
     @staticmethod
     def _squeeze(y: np.ndarray, normal_along_y: np.ndarray, lo: float, hi: float, band: float = 0.002) -> float:

@@ -1,13 +1,15 @@
 """The oracle's grasp measures: the squeeze (pads on faces normal to the finger line score 1, on slanted
-faces less: the closing fingers would turn the piece there), the solid test, and the pairing of the two
-arms' grasps (hands that clear each other once assembled first, those with room to spare before them)."""
+faces less: the closing fingers would turn the piece there), the pads' checks on many poses at once, the
+solid test, and the pairing of the two arms' grasps (hands that clear each other once assembled first,
+those with room to spare before them)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 from models.plan import GraspPose
-from skills.geometry import sample_surface
+from skills.geometry import rotation_about, sample_surface
 from skills.policies.oracle import OraclePolicy, solid_between
 
 
@@ -93,3 +95,21 @@ def test_the_pairs_with_room_to_spare_lead_those_that_barely_clear():
     assert oracle.params.pair_clearance_m == 0.01
     paired = oracle._pair(grasps, ("left", "right"), {"left": np.eye(4), "right": np.eye(4)})
     assert [g.X_WG[1, 3] for g in paired["right"]] == [0.1, 0.095]
+
+
+def test_the_pads_hold_a_cube_squarely_across_its_faces_and_not_beside_it_or_across_its_diagonal():
+    """`_pads_hold` checks all grasp poses at once: across the faces of a 3 cm cube it holds (span 3 cm,
+    squeeze 1); 6 cm beside the cube nothing is between the pads; turned 45 deg the pads land on the
+    cube's vertical edges, lines the cube would pivot about."""
+    cube = trimesh.creation.box(extents=(0.03, 0.03, 0.03))
+    points, normals = sample_surface(cube, 20000, np.random.default_rng(0))
+    down = np.diag([1.0, -1.0, -1.0])  # approach (z) straight down, the finger line (y) along -y
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[:, :3, :3] = down
+    poses[1, 0, 3] = 0.06
+    poses[2, :3, :3] = rotation_about(np.array([0.0, 0.0, 1.0]), np.radians(45)) @ down
+    oracle = OraclePolicy(truth=None, asset=_Cubes())
+    (held, span, squeeze), (beside, _, _), (diagonal, _, _) = oracle._pads_hold(poses, points, normals, True)
+    assert held is not None and span[1] - span[0] == pytest.approx(0.03, abs=1e-3) and squeeze > 0.99
+    assert beside is None
+    assert diagonal is None
