@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator, TypeVar
 
@@ -37,8 +40,27 @@ def run_unordered(fn: Callable[[J], R], jobs: list[J], workers: int | None = Non
 
 def _local(fn: Callable[[J], R], jobs: list[J], workers: int | None) -> Iterator[R]:
     workers = max(1, min(workers or default_workers(), len(jobs)))
-    with mp.get_context("spawn").Pool(workers, maxtasksperchild=TASKS_PER_WORKER) as pool:
+    with _sigterm_interrupts(), mp.get_context("spawn").Pool(workers, maxtasksperchild=TASKS_PER_WORKER) as pool:
         yield from pool.imap_unordered(fn, jobs)
+
+
+@contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM to this process (a scheduler's stop, `kill`) raises KeyboardInterrupt as Ctrl-C does, so the
+    pool is left through its `terminate()` and its workers stop too (each halts its episode and writes
+    its verdict). Left to its default, SIGTERM ends this process alone and the workers run on, orphaned."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _in_dir(cwd: str, fn: Callable[[J], R], job: J) -> R:
