@@ -175,7 +175,8 @@ class OraclePolicy(Policy):
                     continue
                 x0 = unit(np.cross(approach, [0.0, 0.0, 1.0])) if abs(approach[2]) < 0.99 else np.array([1.0, 0, 0])
                 poses = self._grasp_poses(contact, approach, x0)
-                near = tree.query_ball_point(contact + MID_DEPTH_M * approach, NEAR_PADS_M)  # see NEAR_PADS_M
+                # see NEAR_PADS_M; in the cloud's order, so that the sums below add the same numbers in the same order
+                near = np.sort(tree.query_ball_point(contact + MID_DEPTH_M * approach, NEAR_PADS_M))
                 checked = self._pads_hold(poses, cloud_w[near], cloud_nw[near], squeeze_matters=not relaxed)
                 for X, (between, span, squeeze) in zip(poses, checked):
                     if between is None:
