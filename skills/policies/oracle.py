@@ -284,11 +284,12 @@ class OraclePolicy(Policy):
         owner, index = np.nonzero(pads & ok[:, None])
         sets = PointSets(q[owner, index], owner, len(poses))
         ok &= contacts_hold_without_pivot(pad_contacts(sets))  # else the piece would pivot about a line of pad points
-        squeeze = np.zeros(len(poses))
+        squeeze, between = np.zeros(len(poses)), {}
         for g in np.flatnonzero(ok):
-            squeeze[g] = self._squeeze(q[g][pads[g], 1], np.abs(normals_w[pads[g]] @ R[g][:, 1]), lo[g], hi[g])
+            between[g] = q[g][pads[g]]
+            squeeze[g] = self._squeeze(between[g][:, 1], np.abs(normals_w[pads[g]] @ R[g][:, 1]), lo[g], hi[g])
         ok &= (squeeze >= self.params.min_squeeze) | (not squeeze_matters)  # else the closing fingers turn it
-        return [(q[g][pads[g]] if ok[g] else None, (float(lo[g]), float(hi[g])), float(squeeze[g]))
+        return [(between[g] if ok[g] else None, (float(lo[g]), float(hi[g])), float(squeeze[g]))
                 for g in range(len(poses))]
 
     def _score(self, X_WG: np.ndarray, between: np.ndarray, span: tuple[float, float], squeeze: float,

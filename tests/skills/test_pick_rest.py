@@ -141,4 +141,3 @@ def test_only_spots_where_both_arms_reach_are_kept_in_their_order(cell):
     chosen = (grasp, *reach_grasp(ctx, PickParams(), "left", grasp))
     spots = [(np.array([0.0, 1.3]), 0), (np.zeros(2), 90), (np.zeros(2), 0)]  # the first beyond both arms
     assert [yaw for _, yaw in reached_spots(ctx, PickParams(), plan, "left", chosen, poses, spots)] == [90, 0]
-
