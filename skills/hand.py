@@ -200,6 +200,9 @@ def points_in_hand(points_G: np.ndarray, margin: float = 0.0, finger_half: float
 
 
 HAND_CLEARANCE_M = 0.005  # the hands, and each hand and the other piece, stay this far apart once assembled
+# Grasps whose hands stay this far apart once assembled are tried first: a piece that shifts 3 mm and 1-2 deg
+# in the grip on the lift moves its hand by about that much, and hands planned 5 mm apart then met at the push.
+HAND_ROOM_M = 0.01
 SWEEP_M = 0.15  # ... and a hand clears the other piece over this much of the assembly line
 
 

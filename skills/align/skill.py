@@ -3,19 +3,21 @@ pose M, each piece moved `gap_m` back along the disassembly direction (piece 1 b
 so the seams face each other across a gap.
 
 Each gripper's target follows paper eq. 2 from the pose of the piece in the hand, measured after the
-grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is
-the piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
+grasp, not from the pose the grasp was planned for: g_align = (T(+-gap d) M) X_G_P^-1, where X_G_P is the
+piece's model frame in the gripper frame. `heuristic`/`service` measure it with the camera (ICP of the
 piece's imaginary-shape part onto its observed cloud, seeded by the latest measurement, at first the
 registration on the table, carried through the measured hand motion, and searched for around that pose
-when the residual says the piece slipped); `oracle` reads it from the simulator. If the poses cannot be reached,
-the assembled object is turned about the disassembly direction (which keeps the seams facing along the
-line between the robots), then also moved lower, higher, further from or nearer to the arms' bases,
-until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and each
-arm and the other piece clear of each other at both, and no arm's links down in the table
-(skills/arm_clearance.py). Failing that, the pose reached at both that fits best; else the first reached at
-the gap with nothing meeting there, else the first reached at the gap (`assemble` then goes along the line
-as far as the arms reach). The pieces are carried first to `standoff_m` further apart, then together along the
-line, so the two arms' joint-space motions do not sweep a hand through the other piece.
+when the residual says the piece slipped); `oracle` reads it from the simulator. If the poses cannot be
+reached, the assembled object is turned about the disassembly direction (which keeps the seams facing
+along the line between the robots), then also moved lower, higher, further from or nearer to the arms'
+bases, until both arms have IK solutions, there and at the assembled pose, with the arms, the hands and
+each arm and the other piece clear of each other at both, and no arm's links down in the table
+(skills/arm_clearance.py). Failing that, the pose reached at both that fits best; else the first reached
+at the gap with nothing meeting there, else the first reached at the gap (`assemble` then goes along the
+line as far as the arms reach). A pose is left out where a motion on the way there would take an arm, its
+hand or its piece down to the table (skills/align/carry.py). The pieces are carried first to `standoff_m`
+further apart, then together along the line, so the two arms' joint-space motions do not sweep a hand
+through the other piece.
 
 A held piece turns in the hand while it is carried (friction grasps, no locking: the accelerations of the
 carry turn it about the fingers' line by tens of degrees on a rim grasp). So after the carry the in-hand
@@ -30,12 +32,13 @@ stays there) and only the other arm moves: its piece goes the whole 2 gap_m abov
 direction turned with the piece on the table."""
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Generator, Literal
+from typing import Annotated, ClassVar, Generator, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
 
 from models.planner import PlanningError
+from skills.align.carry import first_dip
 from skills.align.draw import log_alignment
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
                                 clash_at, fingers_on_pieces, fit_at, goals_at)
@@ -45,8 +48,15 @@ from skills.geometry import pose_error
 from skills.motion import goals_for, move_until_blocked
 from skills.task_state import Alignment
 
-# An alignment pose found: (M, roll in deg, the gripper targets, the joint goals), per arm where a dict.
-Found = tuple[np.ndarray, float, dict[str, np.ndarray], dict[str, np.ndarray]]
+
+class Found(NamedTuple):
+    """An alignment pose found, per arm where a dict."""
+
+    M: np.ndarray
+    roll: float  # deg about the disassembly direction
+    targets: dict[str, np.ndarray]  # the grippers' poses
+    goals: dict[str, np.ndarray]  # the arms' joints there
+    path: list[dict[str, np.ndarray]]  # the joint goals to carry the pieces through: the standoff, if any, `goals`
 
 
 class AlignParams(SkillParams):
@@ -111,14 +121,17 @@ class AlignSkill(Skill):
         found = self._alignment_with_room(planned, direction, in_hand)
         if found is None and ctx.task.resting:
             return Result.fail("no IK solution for the alignment pose above the piece on the table")
+        if found is None and self._low_carries:
+            return Result.fail(f"no way to an alignment pose keeps the arms, the hands and the pieces off the table "
+                               f"({self._low_carries} poses reached, every way there too low)")
         if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")
-        M, roll, targets, goals = found
-        log_alignment(ctx, M, direction, targets)
-        if (via := self._standoff(M, direction, in_hand, goals)) is not None:
+        M, roll = found.M, found.roll
+        log_alignment(ctx, M, direction, found.targets)
+        for via in found.path[:-1]:
             yield from move_until_blocked(ctx, via, p.speed, accel=p.carry_accel)
-        if not (yield from move_until_blocked(ctx, goals, p.speed, accel=p.carry_accel)):
+        if not (yield from move_until_blocked(ctx, found.goals, p.speed, accel=p.carry_accel)):
             ctx.log("align: an arm stopped short of its alignment pose (held back by contact)", "WARN")
         yield from ctx.wait(p.settle_s)
         if dropped := self._dropped():
@@ -146,7 +159,7 @@ class AlignSkill(Skill):
         M = self.resting_pose(part)
         return M, direction_at(plan.alignment, direction, M)
 
-    def _standoff(self, M: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
+    def _standoff(self, M: np.ndarray, direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray],
                   goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
         """Joint goals with the pieces `standoff_m` further apart along the direction than at the
         alignment pose, or None if an arm cannot reach them. Carried there first, the pieces and hands
@@ -154,7 +167,22 @@ class AlignSkill(Skill):
         motions from the table to the alignment pose can sweep one hand through the other piece)."""
         if self.params.standoff_m <= 0.0:
             return None
-        return goals_at(self.ctx, M, direction, self._gap + self.params.standoff_m, in_hand, goals)
+        return goals_at(self.ctx, M, direction, gap + self.params.standoff_m, in_hand, goals)
+
+    def _found(self, M: np.ndarray, roll: float, targets: dict[str, np.ndarray], goals: dict[str, np.ndarray],
+               direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray], halves: dict[str, float]
+               ) -> Found | None:
+        """The pose with the way there from where the arms stand, via the standoff; None if a motion on the
+        way would take an arm, its hand or its piece down to the table (skills/align/carry.py)."""
+        ctx = self.ctx
+        shape, parts = ctx.task.imaginary_points, ctx.task.parts
+        carried = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts.get(arm) in shape
+                   else np.zeros((0, 3)) for arm, X in in_hand.items()}
+        waypoints = [w for w in (self._standoff(M, direction, gap, in_hand, goals), goals) if w is not None]
+        start = {arm: ctx.state(arm).q for arm in goals}
+        if first_dip(ctx, [start, *waypoints], carried, halves) is not None:
+            return None
+        return Found(M, roll, targets, goals, waypoints)
 
     def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> Found | None:
@@ -176,36 +204,46 @@ class AlignSkill(Skill):
 
     def _reachable_alignment(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              gap: float, log: bool = True) -> tuple[Found | None, bool]:
-        """((M, roll, gripper targets, joint goals) or None, whether nothing meets there at the pieces `gap`
-        apart), the pieces `gap` from assembled: the planned alignment pose, else the first turned /
-        moved one both arms reach, there and at the assembled pose, without the arms, the hands (their
-        fingers where they hold the pieces) or an arm and the other piece coming within `WIDE_M` of each
-        other at either (skills/align/reach.py); failing that, the first with the best fit found (clear
-        by `clearance_m`; clear at the gap, something meeting once assembled: the push stops short;
-        something meeting at the gap), then the first reached at the gap only with nothing meeting there (the
-        arms, the hands, the pieces, the table), else the first reached at the gap only."""
+        """(the pose found or None, whether nothing meets there at the pieces `gap` apart), the pieces `gap`
+        from assembled: the planned alignment pose, else the first turned / moved one both arms reach,
+        there and at the assembled pose, without the arms, the hands (their fingers where they hold the
+        pieces) or an arm and the other piece coming within `WIDE_M` of each other at either
+        (skills/align/reach.py); failing that, the first with the best fit found (clear by `clearance_m`;
+        clear at the gap, something meeting once assembled: the push stops short; something meeting at the
+        gap), then the first reached at the gap only with nothing meeting there (the arms, the hands, the
+        pieces, the table), else the first reached at the gap only. Poses whose way there goes down to the
+        table are left out (`_found`)."""
         ctx = self.ctx
         self._held_back = ""  # what met at every pose of the latest search, for `run`'s failure reason
-        best: dict[int, tuple] = {}  # fit (skills/align/reach.py) -> the first pose with it
+        best: dict[int, Found] = {}  # fit (skills/align/reach.py) -> the first pose with it
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
+        self._low_carries = 0  # poses left out: every way there takes something down to the table
+
+        def way(M: np.ndarray, roll: float, targets: dict[str, np.ndarray], goals: dict[str, np.ndarray]):
+            found = self._found(M, roll, targets, goals, direction, gap, in_hand, halves)
+            self._low_carries += found is None
+            return found
+
         for M, roll in alignment_poses(planned, direction, fixed=bool(ctx.task.resting)):
             targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms, ctx.task.resting), in_hand)
             if (goals := goals_for(ctx, targets)) is None:
                 continue
-            reachable = reachable or (M, roll, targets, goals)
+            reachable = reachable or way(M, roll, targets, goals)
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
                 if clear_at_gap is None and clash_at(ctx, M, direction, goals, gap,
                                                      self.params.clearance_m, halves) is None:
-                    clear_at_gap = (M, roll, targets, goals)
+                    clear_at_gap = way(M, roll, targets, goals)
                 continue
             fit, why = fit_at(ctx, M, direction, gap, goals, assembled, self.params.clearance_m, halves)
-            if fit == CLEAR_WIDE:
-                return (M, roll, targets, goals), True
-            best.setdefault(fit, (M, roll, targets, goals))
             if why is not None:
                 clashes[why] = clashes.get(why, 0) + 1
+            if fit in best or (found := way(M, roll, targets, goals)) is None:
+                continue
+            if fit == CLEAR_WIDE:
+                return found, True
+            best[fit] = found
         if clashes and max(best, default=UNREACHABLE) < CLEAR:
             if log:
                 ctx.log("align: at every alignment pose both arms reach, something meets (" +
@@ -247,7 +285,7 @@ class AlignSkill(Skill):
                 if found is None:
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
                     break
-                M, roll, _, goals = found
+                M, roll, goals = found.M, found.roll, found.goals
             yield from move_until_blocked(ctx, goals, p.correction_speed, accel=p.carry_accel)
             yield from ctx.wait(p.settle_s)
             if self._dropped():

@@ -13,13 +13,17 @@ from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WI
                                 alignment_fit, finger_half, fingers_on_pieces)
 from skills.context import SkillContext
 from skills.geometry import inverse, translated
-from skills.hand import HAND_CLEARANCE_M, assembly_sweep, clear_once_assembled, hands_collide
+from skills.hand import HAND_CLEARANCE_M, HAND_ROOM_M, assembly_sweep, clear_once_assembled, hands_collide
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
 
 # Where the table holds a piece, the other arm's grasps checked for reaching onto it: the set-down spot is
 # chosen by them (skills/pick/rest.py), and the grasp afterwards among at least as many.
 ONTO_CHECKS = 8
+
+# How a set's hands clear each other and the other pieces once assembled (`choose_grasps`): with room to
+# spare between the hands (skills/hand.HAND_ROOM_M), by the clearance only; 0: they do not.
+ROOMY, CLEARS = 2, 1
 
 # arm -> (grasp, q_pre, q_grasp, q_hover)
 Choice = dict[str, tuple[GraspPose, np.ndarray, np.ndarray, np.ndarray]]
@@ -40,9 +44,10 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     poses: the set that aligns best (skills/align/reach.FITS: both arms reach an alignment pose and the
     assembled pose with nothing meeting, with room to spare or with the clearance asked; nothing meeting
     at the gap only; something meeting at the gap; not reached), then whose hands (these and the `held`
-    ones: arm -> TCP pose) clear each other once assembled, then the earliest in `candidate_sets`' order.
-    Only the first `params.alignment_checks` sets in that order are checked for alignment (an IK search
-    each), those whose hands clear first; the rest count as not reached. Where the table holds a piece, at
+    ones: arm -> TCP pose) clear each other once assembled (with room to spare, or by the clearance), then
+    the earliest in `candidate_sets`' order. Only the first `params.alignment_checks` sets in that order are
+    checked for alignment (an IK search each), those whose hands clear best first; the rest count as not
+    reached. Where the table holds a piece, at
     least `ONTO_CHECKS`, as many as the set-down spot was chosen by (skills/pick/rest.py).
     Marks the candidates tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none
     left. `poses`: where the pieces' model frames lie (empty: every grasp counts as clearing)."""
@@ -64,26 +69,28 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     parts = ctx.task.parts
     held_hands = {("held", arm): (arm, X, parts[arm]) for arm, X in held.items() if arm in parts}
 
-    def clearing(combo: tuple[int, ...]) -> bool:
+    def clearing(combo: tuple[int, ...]) -> int:
+        """How its hands clear: ROOMY, CLEARS or not at all (0)."""
         chosen = {(arm, k): (arm, options[arm][k][1].X_WG, options[arm][k][1].part) for arm, k in zip(active, combo)}
-        return all(room.of_pieces(key, *hand) for key, hand in chosen.items()) and \
-            room.of_each_other({**held_hands, **chosen})
+        hands = {**held_hands, **chosen}
+        if not (all(room.of_pieces(key, *hand) for key, hand in chosen.items()) and room.of_each_other(hands)):
+            return 0
+        return ROOMY if room.of_each_other(hands, HAND_ROOM_M) else CLEARS
 
     def sets():
-        """(combo, whether its hands clear): those that clear first, each group in `candidate_sets`'
-        order, worked out only as far as the search below goes."""
+        """(combo, how its hands clear): those with room to spare first, then those that clear, then the
+        rest, each group in `candidate_sets`' order, worked out only as far as the search below goes."""
         order = candidate_sets([len(options[arm]) for arm in active])
         cleared = {}
         for combo in order:
             cleared[combo] = clearing(combo)
-            if cleared[combo]:
-                yield combo, True
-        for combo in order:  # the first pass has judged them all by now
-            if not cleared[combo]:
-                yield combo, False
+            if cleared[combo] == ROOMY:
+                yield combo, ROOMY
+        for level in (CLEARS, 0):  # the first pass has judged them all by now
+            yield from ((combo, level) for combo in order if cleared[combo] == level)
 
     fits: list[int] = []
-    best: tuple[tuple[int, bool], tuple[int, ...]] | None = None
+    best: tuple[tuple[int, int], tuple[int, ...]] | None = None
     checks = params.alignment_checks
     if ctx.task.resting and checks:  # one arm, one alignment pose (the piece on the table): a check costs
         checks = max(checks, ONTO_CHECKS)  # a fraction; as many as the set-down spot was chosen by
@@ -96,7 +103,7 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             fits.append(fit)
         if best is None or (fit, clear) > best[0]:
             best = ((fit, clear), combo)
-        if best[0] == (CLEAR_WIDE, True) or len(fits) >= checks:
+        if best[0] == (CLEAR_WIDE, ROOMY) or len(fits) >= checks:
             break  # nothing better to find: the best fit, or no checks left (later sets clear no better)
     found = None if best is None else dict(zip(active, best[1]))
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
@@ -181,10 +188,12 @@ class Clearance:
                 _assembly_sweep(self.ctx, arm), HAND_CLEARANCE_M, placed[1])
         return self._alone[key]
 
-    def of_each_other(self, hands: dict[object, tuple[str, np.ndarray, str]]) -> bool:
-        """The hands (key -> (arm, TCP pose in the world, its piece)) clear each other once assembled."""
+    def of_each_other(self, hands: dict[object, tuple[str, np.ndarray, str]], margin: float = HAND_CLEARANCE_M
+                      ) -> bool:
+        """The hands (key -> (arm, TCP pose in the world, its piece)) clear each other by `margin` once
+        assembled."""
         known = [p for p in (self.placed(key, *hand) for key, hand in hands.items()) if p is not None]
-        return not any(hands_collide(a[0], b[0], HAND_CLEARANCE_M, (a[1], b[1]))
+        return not any(hands_collide(a[0], b[0], margin, (a[1], b[1]))
                        for i, a in enumerate(known) for b in known[i + 1:])
 
 

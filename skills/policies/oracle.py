@@ -27,9 +27,9 @@ from models.plan import AssemblyPlan, GraspPose
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.geometry import cross, rotation_about, rotation_between, sample_surface, unit
-from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, PAD_HALF_X, PAD_HALF_Z, PALM_HALF_X,
-                         PALM_HALF_Y, PointSets, contacts_hold_without_pivot, hands_collide, held_finger_half,
-                         pad_contacts, points_in_hand, pregrasp_width)
+from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNERS, HAND_ROOM_M, PAD_HALF_X,
+                         PAD_HALF_Z, PALM_HALF_X, PALM_HALF_Y, PointSets, contacts_hold_without_pivot, hands_collide,
+                         held_finger_half, pad_contacts, points_in_hand, pregrasp_width)
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
@@ -53,6 +53,8 @@ class OracleParams(BaseModel):
     seam_margin_m: float = Field(-0.015, ge=-0.05, le=0.05, description="how far the hand may reach past the "
                                  "plane between the pieces (through the object's centre, normal to the motion)")
     hand_clearance_m: float = Field(0.004, ge=0.0, description="margin around the hand for the other piece")
+    pair_clearance_m: float = Field(HAND_ROOM_M, ge=0.0, description="grasp pairs whose hands clear each other "
+                                    "by this much once assembled come first (skills/hand.HAND_ROOM_M)")
     min_squeeze: float = Field(0.8, ge=0.0, le=1.0, description="least |cos| between the finger line and the "
                                "surface normals where the pads press (lower: the closing turns the piece)")
 
@@ -205,8 +207,9 @@ class OraclePolicy(Policy):
               pieces: dict[str, np.ndarray]) -> dict[str, list[GraspPose]]:
         """The first n_candidates of each arm's list, the grasps that go together first: once assembled,
         the two hands (their fingers closed on the pieces) must not overlap; their relative pose is fixed
-        by the grasps alone, so no alignment pose can cure a clash. Pairs come in the order of their
-        grasps' ranks summed; the grasps in no clear pair follow, in score order."""
+        by the grasps alone, so no alignment pose can cure a clash. Pairs clear by `pair_clearance_m` come
+        first, then those clear by `hand_clearance_m`, each in the order of their grasps' ranks summed; the
+        grasps in no clear pair follow, in score order."""
         n = self.params.n_candidates
         in_object = {arm: [np.linalg.inv(pieces[arm]) @ g.X_WG for g in candidates[arm]] for arm in arms}
         points = {part: np.asarray(self.asset.piece(part).mesh().vertices, dtype=float)  # where the fingers stop
@@ -214,9 +217,11 @@ class OraclePolicy(Policy):
         halves = {arm: [held_finger_half((points[g.part] - X[:3, 3]) @ X[:3, :3])
                         for g, X in zip(candidates[arm], in_object[arm])] for arm in arms}
         first, second = arms
-        pairs = sorted(((i, j) for i, (a, ha) in enumerate(zip(in_object[first], halves[first]))
-                        for j, (b, hb) in enumerate(zip(in_object[second], halves[second]))
-                        if not hands_collide(a, b, self.params.hand_clearance_m, (ha, hb))), key=sum)
+        roomy = {(i, j): not hands_collide(a, b, self.params.pair_clearance_m, (ha, hb))
+                 for i, (a, ha) in enumerate(zip(in_object[first], halves[first]))
+                 for j, (b, hb) in enumerate(zip(in_object[second], halves[second]))
+                 if not hands_collide(a, b, self.params.hand_clearance_m, (ha, hb))}
+        pairs = sorted(roomy, key=lambda pair: (not roomy[pair], sum(pair)))
         out = {}
         for k, arm in enumerate(arms):
             order = list(dict.fromkeys([pair[k] for pair in pairs] + list(range(len(candidates[arm])))))

@@ -1,5 +1,5 @@
 """Which grasp set `pick` takes (skills/pick/grasp_choice.py): the order the alignment checks are spent
-in, and the choice among the checked sets."""
+in, and the choice among the checked sets (by fit, then by how much room the hands leave each other)."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -82,3 +82,21 @@ def test_checks_stop_at_a_set_with_room_to_spare_and_beyond_the_budget_sets_coun
     assert len(setup.asked) == 2 and (2, 2) not in setup.asked
     assert [_rank(chosen.grasps[arm][0]) for arm in ARMS] == [0, 0]  # the first in order: all checked ones MEET
     assert chosen.fit == MEETS
+
+
+def test_among_equal_fits_the_hands_with_room_to_spare_are_chosen(setup):
+    """Both pieces at the object's frame, so the hands stand as they will once assembled. Right's first
+    candidate, 10 cm beside left's hand, clears it by the clearance (5 mm) but not by HAND_ROOM_M (1 cm);
+    its second, 12 cm beside, by both. Every set fits alike: the second is taken."""
+    def at(part: str, x: float) -> GraspPose:
+        X = np.eye(4)
+        X[0, 3] = x
+        return GraspPose(part, X, X[:3, 3].copy())
+
+    plan = AssemblyPlan(grasps={}, disassembly_dir=np.array([0.0, 1.0, 0.0]), alignment=np.eye(4),
+                        candidates={"left": [at("piece_0", 0.0)], "right": [at("piece_1", 0.1), at("piece_1", 0.12)]})
+    setup.ctx.task.grasped = {}
+    poses = {"piece_0": np.eye(4), "piece_1": np.eye(4)}
+    chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), plan, {}, poses)
+    assert chosen.grasps["right"][0].X_WG[0, 3] == pytest.approx(0.12)
+    assert chosen.clears_pieces == {"left": True, "right": True}

@@ -1,6 +1,7 @@
 """The oracle's grasp measures: the squeeze (pads on faces normal to the finger line score 1, on slanted
 faces less: the closing fingers would turn the piece there), the pads' checks on many poses at once, the
-solid test, and the pairing of the two arms' grasps (hands that clear each other once assembled first)."""
+solid test, and the pairing of the two arms' grasps (hands that clear each other once assembled first,
+those with room to spare before them)."""
 from __future__ import annotations
 
 import numpy as np
@@ -82,6 +83,18 @@ def test_the_grasps_that_clear_each_other_once_assembled_lead_both_lists():
     paired = oracle._pair(grasps, ("left", "right"), {"left": np.eye(4), "right": np.eye(4)})
     assert [g.X_WG[1, 3] for g in paired["left"]] == [0.0, 0.05]
     assert [g.X_WG[1, 3] for g in paired["right"]] == [0.1, 0.05]
+
+
+def test_the_pairs_with_room_to_spare_lead_those_that_barely_clear():
+    """Right's first grasp, 9.5 cm along y (half a centimetre off its cube's centre), clears left's hand
+    once assembled by 4 mm but not by `pair_clearance_m` = 1 cm; its second, on the cube's centre, by 1 cm:
+    the second leads (a few mm of slip in the grip would close the first pair's gap)."""
+    grasps = {"left": [GraspPose("piece_0", _hand(0.0, False), np.zeros(3))],
+              "right": [GraspPose("piece_1", _hand(y, True), np.zeros(3)) for y in (0.095, 0.1)]}
+    oracle = OraclePolicy(truth=None, asset=_Cubes())
+    assert oracle.params.pair_clearance_m == 0.01
+    paired = oracle._pair(grasps, ("left", "right"), {"left": np.eye(4), "right": np.eye(4)})
+    assert [g.X_WG[1, 3] for g in paired["right"]] == [0.1, 0.095]
 
 
 def test_the_pads_hold_a_cube_squarely_across_its_faces_and_not_beside_it_or_across_its_diagonal():

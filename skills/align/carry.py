@@ -1,0 +1,57 @@
+"""The carry's path to the alignment pose: `align` checks the alignment poses, and here also the joint-space
+motions between them. A motion from the lift to a pose far across the table can fold an arm down on the
+way (measured: a hand swept through the table at 499 N, dropping its piece, between two poses that both
+cleared it). Each motion is sampled along the straight line in joint space (ruckig's time-synchronised
+profiles stay near it): the arm's links from the elbow on, its hand (the boxes of skills/hand.py, the
+fingers on the piece) and the piece it holds must stay `TABLE_CLEARANCE_M` above the table, less
+`DIP_TOLERANCE_M`, or that much below where the motion starts or ends if that is lower already (just
+after the lift, a piece is a centimetre or two above the table). The IK solutions behind such a dip are on
+another branch than where the arm stands (three joints turned by 2-3 rad); raising the way points keeps
+them on it, so a pose whose way there dips is left out."""
+from __future__ import annotations
+
+import numpy as np
+
+from skills.arm_clearance import lowest_link_z
+from skills.context import SkillContext
+from skills.hand import hand_boxes
+
+Goals = dict[str, np.ndarray]
+
+PATH_SAMPLES = 16
+TABLE_CLEARANCE_M = 0.02
+DIP_TOLERANCE_M = 0.01
+
+
+def _box_corners(finger_half: float) -> np.ndarray:
+    return np.array([c + h * np.array([sx, sy, sz]) for c, h in hand_boxes(finger_half)
+                     for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def lowest_at(ctx: SkillContext, arm: str, q: np.ndarray, carried_G: np.ndarray, finger_half: float) -> float:
+    """How low (world z) the arm at `q` reaches: its links from the elbow on, its hand's boxes (fingers
+    `finger_half` from the TCP) and `carried_G`, the points of the piece it holds (TCP frame)."""
+    X = ctx.kinematics.tcp_pose(arm, q)
+    points = np.vstack([_box_corners(finger_half), carried_G])
+    return min(lowest_link_z(ctx.kinematics.link_poses(arm, q)), float((points @ X[:3, :3].T + X[:3, 3])[:, 2].min()))
+
+
+def dips(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, carried_G: np.ndarray,
+         finger_half: float) -> float | None:
+    """How low the motion from q0 to q1 takes the arm where it goes `DIP_TOLERANCE_M` below the table's
+    clearance and below both its ends (None: it does not)."""
+    lows = [lowest_at(ctx, arm, q0 + s * (q1 - q0), carried_G, finger_half)
+            for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
+    floor = min(ctx.cfg.scene.table.top_z + TABLE_CLEARANCE_M, lows[0], lows[-1]) - DIP_TOLERANCE_M
+    return min(lows) if min(lows) < floor else None
+
+
+def first_dip(ctx: SkillContext, path: list[Goals], carried_G: dict[str, np.ndarray],
+              finger_halves: dict[str, float]) -> str | None:
+    """What dips along the joint-space motions through `path` (the arms' goals at each waypoint, the first
+    where they stand), or None."""
+    for a, b in zip(path, path[1:]):
+        for arm in b:
+            if (z := dips(ctx, arm, a[arm], b[arm], carried_G[arm], finger_halves[arm])) is not None:
+                return f"{arm} down to {(z - ctx.cfg.scene.table.top_z) * 100:.1f} cm above the table"
+    return None
