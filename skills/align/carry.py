@@ -4,8 +4,9 @@ way (measured: a hand swept through the table at 499 N, dropping its piece, betw
 cleared it). Each motion is sampled along the straight line in joint space (ruckig's time-synchronised
 profiles stay near it): the arm's links from the elbow on, its hand (the boxes of skills/hand.py, the
 fingers on the piece) and the piece it holds must stay `TABLE_CLEARANCE_M` above the table, less
-`DIP_TOLERANCE_M`, or that much below where the motion starts or ends if that is lower already (just
-after the lift, a piece is a centimetre or two above the table). The IK solutions behind such a dip are on
+`DIP_TOLERANCE_M`, or no more than that below where the motion starts if that is lower already (just after
+the lift, a piece is a centimetre or two above the table); at its end too (the alignment-pose check looks
+at the links from the elbow on, not at the hand or the piece: a hand planned into the table is held there). The IK solutions behind such a dip are on
 another branch than where the arm stands (three joints turned by 2-3 rad); raising the way points keeps
 them on it, so a pose whose way there dips is left out."""
 from __future__ import annotations
@@ -39,10 +40,10 @@ def lowest_at(ctx: SkillContext, arm: str, q: np.ndarray, carried_G: np.ndarray,
 def dips(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, carried_G: np.ndarray,
          finger_half: float) -> float | None:
     """How low the motion from q0 to q1 takes the arm where it goes `DIP_TOLERANCE_M` below the table's
-    clearance and below both its ends (None: it does not)."""
+    clearance and below where it starts (None: it does not)."""
     lows = [lowest_at(ctx, arm, q0 + s * (q1 - q0), carried_G, finger_half)
             for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
-    floor = min(ctx.cfg.scene.table.top_z + TABLE_CLEARANCE_M, lows[0], lows[-1]) - DIP_TOLERANCE_M
+    floor = min(ctx.cfg.scene.table.top_z + TABLE_CLEARANCE_M, lows[0]) - DIP_TOLERANCE_M
     return min(lows) if min(lows) < floor else None
 
 

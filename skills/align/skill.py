@@ -119,11 +119,11 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces: {exc}")
         found = self._alignment_with_room(planned, direction, in_hand)
-        if found is None and ctx.task.resting:
-            return Result.fail("no IK solution for the alignment pose above the piece on the table")
         if found is None and self._low_carries:
             return Result.fail(f"no way to an alignment pose keeps the arms, the hands and the pieces off the table "
                                f"({self._low_carries} poses reached, every way there too low)")
+        if found is None and ctx.task.resting:
+            return Result.fail("no IK solution for the alignment pose above the piece on the table")
         if found is None:
             return Result.fail(f"no IK solution for the alignment poses (turned by {list(ROLLS_DEG)} deg, "
                                f"moved by {SHIFTS_M} m)")
@@ -160,29 +160,34 @@ class AlignSkill(Skill):
         return M, direction_at(plan.alignment, direction, M)
 
     def _standoff(self, M: np.ndarray, direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray],
-                  goals: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
-        """Joint goals with the pieces `standoff_m` further apart along the direction than at the
-        alignment pose, or None if an arm cannot reach them. Carried there first, the pieces and hands
-        come together along the line between them, not across each other's paths (two joint-space
+                  seeds: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """Joint goals (IK from `seeds`) with the pieces `standoff_m` further apart along the direction than
+        at the alignment pose, or None if an arm cannot reach them. Carried there first, the pieces and
+        hands come together along the line between them, not across each other's paths (two joint-space
         motions from the table to the alignment pose can sweep one hand through the other piece)."""
-        if self.params.standoff_m <= 0.0:
-            return None
-        return goals_at(self.ctx, M, direction, gap + self.params.standoff_m, in_hand, goals)
+        return goals_at(self.ctx, M, direction, gap + self.params.standoff_m, in_hand, seeds)
 
     def _found(self, M: np.ndarray, roll: float, targets: dict[str, np.ndarray], goals: dict[str, np.ndarray],
                direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray], halves: dict[str, float]
                ) -> Found | None:
-        """The pose with the way there from where the arms stand, via the standoff; None if a motion on the
+        """The pose with the way there from where the arms stand, via the standoff; None if a motion on every
         way would take an arm, its hand or its piece down to the table (skills/align/carry.py)."""
         ctx = self.ctx
         shape, parts = ctx.task.imaginary_points, ctx.task.parts
         carried = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts.get(arm) in shape
                    else np.zeros((0, 3)) for arm, X in in_hand.items()}
-        waypoints = [w for w in (self._standoff(M, direction, gap, in_hand, goals), goals) if w is not None]
         start = {arm: ctx.state(arm).q for arm in goals}
-        if first_dip(ctx, [start, *waypoints], carried, halves) is not None:
-            return None
-        return Found(M, roll, targets, goals, waypoints)
+        # the standoff solved from the alignment pose, else from where the arms stand (another IK branch);
+        # straight there where neither is reached
+        seeds = (goals, start) if self.params.standoff_m > 0.0 else ()
+        reached = False
+        for via in (self._standoff(M, direction, gap, in_hand, q) for q in seeds):
+            reached = reached or via is not None
+            if via is not None and first_dip(ctx, [start, via, goals], carried, halves) is None:
+                return Found(M, roll, targets, goals, [via, goals])
+        if not reached and first_dip(ctx, [start, goals], carried, halves) is None:
+            return Found(M, roll, targets, goals, [goals])
+        return None
 
     def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> Found | None:

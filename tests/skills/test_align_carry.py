@@ -40,12 +40,15 @@ def test_a_held_piece_below_the_hand_is_the_lowest_point(ctx):
     assert lowest_at(ctx, "left", q, piece_G[None], FINGER_OPEN_HALF) == pytest.approx(hand - 0.1, abs=1e-9)
 
 
-def test_a_motion_through_the_table_dips_and_one_beside_its_ends_does_not(ctx):
+def test_a_motion_through_or_into_the_table_dips_and_one_beside_its_start_does_not(ctx):
     table = ctx.cfg.scene.table.top_z
     assert min(lowest_at(ctx, "left", q, NOTHING, FINGER_OPEN_HALF) for q in (FOLDED, UNFOLDED)) > table + 0.4
     low = dips(ctx, "left", FOLDED, UNFOLDED, NOTHING, FINGER_OPEN_HALF)
     assert low is not None and low < table - 0.05
     assert dips(ctx, "left", FOLDED, FOLDED + [0.1, 0.0, 0.1, 0.0, 0.1, 0.0, 0.1], NOTHING, FINGER_OPEN_HALF) is None
+    down = np.array([0.0, 1.7, 0.0, -0.1, 0.0, 1.5, 0.8])  # the arm stretched out into the table
+    assert lowest_at(ctx, "left", down, NOTHING, FINGER_OPEN_HALF) < table
+    assert dips(ctx, "left", FOLDED, down, NOTHING, FINGER_OPEN_HALF) is not None  # ending there too
     # a motion that starts low (a piece just lifted) may stay about as low
     start = FOLDED * [1, 1, 0, 1, 1, 1, 1]
     assert dips(ctx, "left", start, start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], NOTHING, FINGER_OPEN_HALF) is None
