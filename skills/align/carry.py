@@ -6,9 +6,10 @@ profiles stay near it): the arm's links from the elbow on, its hand (the boxes o
 fingers on the piece) and the piece it holds must stay `TABLE_CLEARANCE_M` above the table, less
 `DIP_TOLERANCE_M`, or no more than that below where the motion starts if that is lower already (just after
 the lift, a piece is a centimetre or two above the table); at its end too (the alignment-pose check looks
-at the links from the elbow on, not at the hand or the piece: a hand planned into the table is held there). The IK solutions behind such a dip are on
-another branch than where the arm stands (three joints turned by 2-3 rad); raising the way points keeps
-them on it, so a pose whose way there dips is left out."""
+at the links from the elbow on, not at the hand or the piece: a hand planned 1 cm into the table was held
+there, its piece 80 mm off). The IK solutions behind such a dip are on another branch than where the arm
+stands (three joints turned by 2-3 rad, the hand about where it was); `align` then solves the standoff from
+where the arm stands, and leaves the pose out if that goes low too."""
 from __future__ import annotations
 
 import numpy as np

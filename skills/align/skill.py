@@ -119,9 +119,9 @@ class AlignSkill(Skill):
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces: {exc}")
         found = self._alignment_with_room(planned, direction, in_hand)
-        if found is None and self._low_carries:
+        if found is None and (low := sum(way is None for way in self._ways.values())):
             return Result.fail(f"no way to an alignment pose keeps the arms, the hands and the pieces off the table "
-                               f"({self._low_carries} poses reached, every way there too low)")
+                               f"(every way to the {low} pose{'s' * (low != 1)} both arms reach goes too low)")
         if found is None and ctx.task.resting:
             return Result.fail("no IK solution for the alignment pose above the piece on the table")
         if found is None:
@@ -224,27 +224,28 @@ class AlignSkill(Skill):
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
-        self._low_carries = 0  # poses left out: every way there takes something down to the table
+        self._ways: dict[int, Found | None] = {}  # pose -> the way there (`_found`), worked out when first asked
 
-        def way(M: np.ndarray, roll: float, targets: dict[str, np.ndarray], goals: dict[str, np.ndarray]):
-            found = self._found(M, roll, targets, goals, direction, gap, in_hand, halves)
-            self._low_carries += found is None
-            return found
-
-        for M, roll in alignment_poses(planned, direction, fixed=bool(ctx.task.resting)):
+        for k, (M, roll) in enumerate(alignment_poses(planned, direction, fixed=bool(ctx.task.resting))):
             targets = gripper_targets(piece_targets(M, direction, gap, ctx.arms, ctx.task.resting), in_hand)
             if (goals := goals_for(ctx, targets)) is None:
                 continue
-            reachable = reachable or way(M, roll, targets, goals)
+
+            def way(M=M, roll=roll, targets=targets, goals=goals, k=k) -> Found | None:
+                if k not in self._ways:
+                    self._ways[k] = self._found(M, roll, targets, goals, direction, gap, in_hand, halves)
+                return self._ways[k]
+
+            reachable = reachable or way()
             if (assembled := goals_at(ctx, M, direction, 0.0, in_hand, goals)) is None:
                 if clear_at_gap is None and clash_at(ctx, M, direction, goals, gap,
                                                      self.params.clearance_m, halves) is None:
-                    clear_at_gap = way(M, roll, targets, goals)
+                    clear_at_gap = way()
                 continue
             fit, why = fit_at(ctx, M, direction, gap, goals, assembled, self.params.clearance_m, halves)
             if why is not None:
                 clashes[why] = clashes.get(why, 0) + 1
-            if fit in best or (found := way(M, roll, targets, goals)) is None:
+            if fit in best or (found := way()) is None:
                 continue
             if fit == CLEAR_WIDE:
                 return found, True
