@@ -149,9 +149,14 @@ def hand_boxes(finger_half: float = FINGER_OPEN_HALF) -> tuple[tuple[np.ndarray,
     )
 
 
+def hand_corners(finger_half: float = FINGER_OPEN_HALF) -> np.ndarray:
+    """(24, 3): the corners of the hand's boxes (`hand_boxes`), TCP frame."""
+    return np.array([c + h * np.array([sx, sy, sz]) for c, h in hand_boxes(finger_half)
+                     for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
 HAND_BOXES = hand_boxes()
-HAND_CORNERS = np.array([c + h * np.array([sx, sy, sz]) for c, h in HAND_BOXES
-                         for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+HAND_CORNERS = hand_corners()
 
 
 def held_finger_halves(sets_G: PointSets) -> np.ndarray:

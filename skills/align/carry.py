@@ -16,7 +16,7 @@ import numpy as np
 
 from skills.arm_clearance import lowest_link_z
 from skills.context import SkillContext
-from skills.hand import hand_boxes
+from skills.hand import hand_corners
 
 Goals = dict[str, np.ndarray]
 
@@ -25,16 +25,11 @@ TABLE_CLEARANCE_M = 0.02
 DIP_TOLERANCE_M = 0.01
 
 
-def _box_corners(finger_half: float) -> np.ndarray:
-    return np.array([c + h * np.array([sx, sy, sz]) for c, h in hand_boxes(finger_half)
-                     for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-
-
 def lowest_at(ctx: SkillContext, arm: str, q: np.ndarray, carried_G: np.ndarray, finger_half: float) -> float:
     """How low (world z) the arm at `q` reaches: its links from the elbow on, its hand's boxes (fingers
     `finger_half` from the TCP) and `carried_G`, the points of the piece it holds (TCP frame)."""
     X = ctx.kinematics.tcp_pose(arm, q)
-    points = np.vstack([_box_corners(finger_half), carried_G])
+    points = np.vstack([hand_corners(finger_half), carried_G])
     return min(lowest_link_z(ctx.kinematics.link_poses(arm, q)), float((points @ X[:3, :3].T + X[:3, 3])[:, 2].min()))
 
 
