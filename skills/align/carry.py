@@ -28,17 +28,25 @@ DIP_TOLERANCE_M = 0.01
 def lowest_at(ctx: SkillContext, arm: str, q: np.ndarray, carried_G: np.ndarray, finger_half: float) -> float:
     """How low (world z) the arm at `q` reaches: its links from the elbow on, its hand's boxes (fingers
     `finger_half` from the TCP) and `carried_G`, the points of the piece it holds (TCP frame)."""
+    return _lowest(ctx, arm, q, _in_hand(carried_G, finger_half))
+
+
+def _in_hand(carried_G: np.ndarray, finger_half: float) -> np.ndarray:
+    """The hand's box corners and the held piece's points (TCP frame): what `_lowest` looks at below the wrist."""
+    return np.vstack([hand_corners(finger_half), carried_G])
+
+
+def _lowest(ctx: SkillContext, arm: str, q: np.ndarray, points_G: np.ndarray) -> float:
     X = ctx.kinematics.tcp_pose(arm, q)
-    points = np.vstack([hand_corners(finger_half), carried_G])
-    return min(lowest_link_z(ctx.kinematics.link_poses(arm, q)), float((points @ X[:3, :3].T + X[:3, 3])[:, 2].min()))
+    return min(lowest_link_z(ctx.kinematics.link_poses(arm, q)), float((points_G @ X[:3, :3].T + X[:3, 3])[:, 2].min()))
 
 
 def dips(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, carried_G: np.ndarray,
          finger_half: float) -> float | None:
     """How low the motion from q0 to q1 takes the arm where it goes `DIP_TOLERANCE_M` below the table's
     clearance and below where it starts (None: it does not)."""
-    lows = [lowest_at(ctx, arm, q0 + s * (q1 - q0), carried_G, finger_half)
-            for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
+    points_G = _in_hand(carried_G, finger_half)
+    lows = [_lowest(ctx, arm, q0 + s * (q1 - q0), points_G) for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
     floor = min(ctx.cfg.scene.table.top_z + TABLE_CLEARANCE_M, lows[0]) - DIP_TOLERANCE_M
     return min(lows) if min(lows) < floor else None
 

@@ -46,10 +46,8 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     """What meets with the arms at `goals`, the pieces `gap` from assembled at M (skills/arm_clearance.py;
     None: all clear by `clearance`). `finger_halves`: arm -> where its fingers hold its piece (default open).
     An arm whose piece the table holds is where it stands now, its piece at M."""
-    shape, parts = ctx.task.imaginary_points, ctx.task.parts
     pieces = piece_targets(M, direction, gap, ctx.arms, ctx.task.resting)
-    held = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts[arm] in shape else np.zeros((0, 3))
-            for arm, X in pieces.items()}
+    held = {arm: piece_points(ctx, arm, X) for arm, X in pieces.items()}
     standing = {arm: ctx.state(arm).q for arm in ctx.task.resting if arm not in goals}
     links = {arm: ctx.kinematics.link_poses(arm, q) for arm, q in {**goals, **standing}.items()}
     table = ctx.cfg.scene.table.top_z
@@ -59,6 +57,12 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     segments = {arm: chain_segments(poses) for arm, poses in links.items()}
     tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in {**goals, **standing}.items()}
     return clash(segments, tcps, held, clearance, finger_halves)
+
+
+def piece_points(ctx: SkillContext, arm: str, X: np.ndarray) -> np.ndarray:
+    """Every 4th point of the imaginary shape of the piece `arm` holds, placed at X (none if it has no shape)."""
+    shape, part = ctx.task.imaginary_points, ctx.task.parts[arm]
+    return (shape[part][::4] @ X[:3, :3].T + X[:3, 3]) if part in shape else np.zeros((0, 3))
 
 
 def finger_half(ctx: SkillContext, arm: str, X_GP: np.ndarray) -> float:

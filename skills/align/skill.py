@@ -41,7 +41,7 @@ from models.planner import PlanningError
 from skills.align.carry import first_dip
 from skills.align.draw import log_alignment
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIFTS_M, UNREACHABLE, alignment_poses,
-                                clash_at, fingers_on_pieces, fit_at, goals_at)
+                                clash_at, fingers_on_pieces, fit_at, goals_at, piece_points)
 from skills.align.targets import direction_at, gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
@@ -168,14 +168,12 @@ class AlignSkill(Skill):
         return goals_at(self.ctx, M, direction, gap + self.params.standoff_m, in_hand, seeds)
 
     def _found(self, M: np.ndarray, roll: float, targets: dict[str, np.ndarray], goals: dict[str, np.ndarray],
-               direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray], halves: dict[str, float]
-               ) -> Found | None:
+               direction: np.ndarray, gap: float, in_hand: dict[str, np.ndarray], carried: dict[str, np.ndarray],
+               halves: dict[str, float]) -> Found | None:
         """The pose with the way there from where the arms stand, via the standoff; None if a motion on every
-        way would take an arm, its hand or its piece down to the table (skills/align/carry.py)."""
+        way would take an arm, its hand or its piece down to the table (skills/align/carry.py). `carried`:
+        arm -> its piece's points in the hand (TCP frame); `halves`: where its fingers hold it."""
         ctx = self.ctx
-        shape, parts = ctx.task.imaginary_points, ctx.task.parts
-        carried = {arm: (shape[parts[arm]][::4] @ X[:3, :3].T + X[:3, 3]) if parts.get(arm) in shape
-                   else np.zeros((0, 3)) for arm, X in in_hand.items()}
         start = {arm: ctx.state(arm).q for arm in goals}
         # the standoff solved from the alignment pose, else from where the arms stand (another IK branch);
         # straight there where neither is reached
@@ -224,6 +222,7 @@ class AlignSkill(Skill):
         reachable = clear_at_gap = None  # the first pose reached at the gap only; ... with nothing meeting there
         clashes: dict[str, int] = {}
         halves = fingers_on_pieces(ctx, in_hand)  # both held: measured
+        carried = {arm: piece_points(ctx, arm, X_GP) for arm, X_GP in in_hand.items()}
         self._ways: dict[int, Found | None] = {}  # pose -> the way there (`_found`), worked out when first asked
 
         for k, (M, roll) in enumerate(alignment_poses(planned, direction, fixed=bool(ctx.task.resting))):
@@ -233,7 +232,7 @@ class AlignSkill(Skill):
 
             def way(M=M, roll=roll, targets=targets, goals=goals, k=k) -> Found | None:
                 if k not in self._ways:
-                    self._ways[k] = self._found(M, roll, targets, goals, direction, gap, in_hand, halves)
+                    self._ways[k] = self._found(M, roll, targets, goals, direction, gap, in_hand, carried, halves)
                 return self._ways[k]
 
             reachable = reachable or way()
