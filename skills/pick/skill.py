@@ -10,8 +10,9 @@ An arm whose grasp held keeps its piece across retries; a retry (`ctx.attempt` =
 still empty, the next untried candidate (the heuristic's are new points, each at its best x-axis turn of
 60 deg steps; PAPER.md), candidates without an IK solution are skipped. A failed hand goes back to its
 start pose (`q0`), so the next look at the table sees the pieces; if they moved since the plan (the failed
-grasp nudged one) and no piece is held yet, the retry plans again. Free-space motions run at `speed`, only
-the approach is slow.
+grasp nudged one) and no piece is held yet, the retry plans again; so it does where no candidate is left
+that an arm reaches (the planners sample new ones). Free-space motions run at `speed`, only the approach is
+slow.
 
 Before the first grasp, a piece may be set down elsewhere: turned seam-down (skills/pick/turn.py), or,
 lying seam-up where every hand on it would meet the other piece, set down at the table's centre for the
@@ -136,6 +137,9 @@ class PickSkill(Skill):
             return Result.fail(f"planning: {exc}")
         choice = choose_grasps(ctx, p, active, plan, {arm: ctx.tcp_pose(arm) for arm in grasped}, self.piece_poses())
         if isinstance(choice, str):
+            if not grasped:  # the planners sample their candidates: the next attempt draws new ones
+                ctx.log(f"pick: {choice}; planning again", "WARN")
+                ctx.task.forget_plan()
             return Result.fail(choice)
         if (turn := self._piece_to_turn(choice, plan, active)) is not None:
             return (yield from self._turn(choice, turn))

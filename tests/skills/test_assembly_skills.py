@@ -1,6 +1,6 @@
 """The assembly skills on the real sim with a box broken in two: the oracle assembles it; a grasp that
-can never pass its check takes the retry path with a new candidate each time; a timeout ends the episode
-naming the phase."""
+can never pass its check takes the retry path with a new candidate each time; with none in reach, the retry
+plans again; a timeout ends the episode naming the phase."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -104,3 +104,18 @@ def test_a_seam_up_half_is_set_down_for_the_table_to_hold_and_the_other_brought_
     assert "moved left" not in v.transitions[-1]["reason"]
     assert v.status == "succeeded" and v.success_paper, (v.delta_p_m, v.delta_q_deg, v.reason)
     assert v.delta_p_m < 0.02, v.delta_p_m
+
+
+def test_with_no_grasp_candidate_in_reach_the_next_attempt_plans_again(box_overrides, tmp_path):
+    # The arms' bases raised 1.2 m above the table: no candidate is reachable, and each retry draws new
+    # candidates instead of failing on the same list again.
+    result = _run(box_overrides, tmp_path, ["arms.0.base.xyz=[0.0, -0.6, 1.2]", "arms.1.base.xyz=[0.0, 0.6, 1.2]",
+                                             "task.states.pick.retries=1", "recording.enabled=true"])
+    v = result.verdict
+    picks = [t for t in v.transitions if t["state"] == "pick"]
+    assert [t["attempt"] for t in picks] == [0, 1], v.transitions
+    assert all("no reachable grasp candidate left" in t["reason"] for t in picks), [t["reason"] for t in picks]
+    events = texts(load_chunks(result.rrd), "/task/events")
+    assert sum(e.startswith("pick: plan from") for e in events) == 2, events
+    assert any(e.endswith("no reachable grasp candidate left; planning again") for e in events), events
+    assert v.status == "failed" and v.failed_phase == "pick"
