@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from models.plan import AssemblyPlan, GraspPose
+from skills.align.carry import lowest_at
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, MEETS, UNREACHABLE,
                                 alignment_fit, finger_half, fingers_on_pieces)
 from skills.context import SkillContext
@@ -16,6 +17,11 @@ from skills.geometry import inverse, translated
 from skills.hand import HAND_CLEARANCE_M, HAND_ROOM_M, assembly_sweep, clear_once_assembled, hands_collide
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
+
+# How far below the table's top an arm at a pre-grasp or grasp pose may reach (`into_table`): a centimetre
+# of leeway for the fingertips of a grasp low on a piece, which the pads' compliance and the table share.
+INTO_TABLE_M = 0.01
+_NOTHING_HELD = np.zeros((0, 3))
 
 # Where the table holds a piece, the other arm's grasps checked for reaching onto it: the set-down spot is
 # chosen by them (skills/pick/rest.py), and the grasp afterwards among at least as many.
@@ -208,11 +214,26 @@ def _assembly_sweep(ctx: SkillContext, arm: str) -> np.ndarray:
 
 def reach_grasp(ctx: SkillContext, params: PickParams, arm: str, grasp: GraspPose
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(q_pre, q_grasp, q_hover) if the arm reaches the grasp's pre-grasp and grasp poses."""
+    """(q_pre, q_grasp, q_hover) if the arm reaches the grasp's pre-grasp and grasp poses, with neither
+    taking the arm or its hand into the table (`into_table`)."""
     pre = translated(grasp.X_WG, -params.pregrasp_m * grasp.approach)
     q_pre = solve_ik_within_limits(ctx, arm, pre)
-    q_grasp = None if q_pre is None else solve_ik_within_limits(ctx, arm, grasp.X_WG, q_pre)
-    return None if q_grasp is None else (q_pre, q_grasp, _hover(ctx, params, arm, pre, q_pre))
+    if q_pre is None or into_table(ctx, arm, q_pre):
+        return None
+    q_grasp = solve_ik_within_limits(ctx, arm, grasp.X_WG, q_pre)
+    if q_grasp is None or into_table(ctx, arm, q_grasp):
+        return None
+    return q_pre, q_grasp, _hover(ctx, params, arm, pre, q_pre)
+
+
+def into_table(ctx: SkillContext, arm: str, q: np.ndarray) -> bool:
+    """Whether the arm at `q` reaches more than `INTO_TABLE_M` below the table's top with its links from the
+    elbow on or its hand's boxes (skills/hand.py; the fingers closed, as they are but for the opening a
+    grasp needs). The planners check the fingers against the table, not the palm, which is 22 cm wide
+    along the finger line: a low grasp from the side with the fingers closing up and down puts it into the
+    table, and the arm is held back on the way (oracle seed 39: 5 approaches to pre-grasp poses 2-4 cm
+    into the table, all held back)."""
+    return lowest_at(ctx, arm, q, _NOTHING_HELD, 0.0) < ctx.cfg.scene.table.top_z - INTO_TABLE_M
 
 
 def _hover(ctx: SkillContext, params: PickParams, arm: str, pre: np.ndarray, q_pre: np.ndarray) -> np.ndarray:

@@ -100,3 +100,48 @@ def test_among_equal_fits_the_hands_with_room_to_spare_are_chosen(setup):
     chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), plan, {}, poses)
     assert chosen.grasps["right"][0].X_WG[0, 3] == pytest.approx(0.12)
     assert chosen.clears_pieces == {"left": True, "right": True}
+
+
+@pytest.fixture(scope="module")
+def cell():
+    """A context on the default two-Panda cell's kinematics, the arms at their start poses."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from runtime.config import load_config
+    from runtime.kinematics import Kinematics
+    from tests.skills.fake_robot import FakeController, fake_context
+
+    cfg = load_config(Path(__file__).resolve().parents[2] / "robot.yaml", [])
+    controller = FakeController()
+    for arm in cfg.arms:
+        controller.measured[arm.name] = replace(controller.measured[arm.name], q=np.asarray(arm.q0, dtype=float))
+    context = fake_context(controller)
+    context.cfg, context.kinematics = cfg, Kinematics(cfg.arms)
+    return context
+
+
+def _tilted_grasp(fingers_up_down: bool) -> np.ndarray:
+    """A TCP pose of the left arm 3 cm above the table, approaching 45 deg down towards the other arm, the
+    fingers closing across (along x) or up and down (in the approach's vertical plane)."""
+    z = np.array([0.0, 1.0, -1.0]) / np.sqrt(2)
+    y = np.array([0.0, 1.0, 1.0]) / np.sqrt(2) if fingers_up_down else np.array([1.0, 0.0, 0.0])
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([np.cross(y, z), y, z])
+    X[:3, 3] = [0.15, -0.3, 0.03]
+    return X
+
+
+def test_a_hand_whose_palm_goes_into_the_table_is_refused_and_a_grasp_clear_of_it_is_reached(cell):
+    # Closing up and down, the hand (its palm 11 cm each way along the finger line) goes 2 cm into the table;
+    # closing across, it stays 1.4 cm above.
+    from skills.motion import solve_ik_within_limits
+
+    across, up_down = (solve_ik_within_limits(cell, "left", _tilted_grasp(f)) for f in (False, True))
+    assert across is not None and up_down is not None
+    assert not grasp_choice.into_table(cell, "left", across)
+    assert grasp_choice.into_table(cell, "left", up_down)
+    assert not grasp_choice.into_table(cell, "left", np.asarray(cell.cfg.arms[0].q0))
+    X = _tilted_grasp(False)
+    X[:3, 3] += [-0.15, 0.2, 0.01]  # a reachable one: pre-grasp and grasp poses clear of the table
+    assert grasp_choice.reach_grasp(cell, PickParams(), "left", GraspPose("piece_0", X, X[:3, 3].copy())) is not None
