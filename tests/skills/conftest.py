@@ -1,14 +1,33 @@
 """Easy fixed scenes for the skill tests: a box broken into two halves (across y, so one half lies on each
 robot's side; or across its height, so the bottom half lies seam-up), as piece files through the real
-objects pipeline and the real Drake sim."""
+objects pipeline and the real Drake sim; and the default cell's kinematics behind a skill context."""
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
 
+from runtime.config import load_config
+from runtime.kinematics import Kinematics
+from skills.context import SkillContext
+from tests.skills.fake_robot import FakeController, fake_context
+
 HALF = (0.05, 0.035, 0.05)  # x, y, z extents of each half (m): 5 cm across the fingers
+
+
+@pytest.fixture(scope="module")
+def cell() -> SkillContext:
+    """A skill context on the default two-Panda cell's kinematics (robot.yaml), the arms at their start poses."""
+    cfg = load_config(Path(__file__).resolve().parents[2] / "robot.yaml", [])
+    controller = FakeController()
+    for arm in cfg.arms:
+        controller.measured[arm.name] = replace(controller.measured[arm.name], q=np.asarray(arm.q0, dtype=float))
+    context = fake_context(controller)
+    context.cfg, context.kinematics = cfg, Kinematics(cfg.arms)
+    return context
 
 
 @pytest.fixture(scope="session")

@@ -1,17 +1,11 @@
 """The carry's path check (skills/align/carry.py) on the default two-Panda cell's kinematics."""
 from __future__ import annotations
 
-from dataclasses import replace
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from runtime.config import load_config
-from runtime.kinematics import Kinematics
 from skills.align.carry import dips, first_dip, lowest_at
 from skills.hand import FINGER_OPEN_HALF
-from tests.skills.fake_robot import FakeController, fake_context
 
 NOTHING = np.zeros((0, 3))
 # The upper arm turned from -2.1 to +2.1 rad, the shoulder forward and the elbow bent: both ends hold the
@@ -20,45 +14,34 @@ FOLDED = np.array([0.0, 1.0, -2.1, -2.0, 0.0, 1.5, 0.8])
 UNFOLDED = FOLDED * [1, 1, -1, 1, 1, 1, 1]
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    cfg = load_config(Path(__file__).resolve().parents[2] / "robot.yaml", [])
-    controller = FakeController()
-    for arm in cfg.arms:
-        controller.measured[arm.name] = replace(controller.measured[arm.name], q=np.asarray(arm.q0, dtype=float))
-    context = fake_context(controller)
-    context.cfg, context.kinematics = cfg, Kinematics(cfg.arms)
-    return context
-
-
-def test_a_held_piece_below_the_hand_is_the_lowest_point(ctx):
+def test_a_held_piece_below_the_hand_is_the_lowest_point(cell):
     q = FOLDED
-    hand = lowest_at(ctx, "left", q, NOTHING, FINGER_OPEN_HALF)
-    X = ctx.kinematics.tcp_pose("left", q)
+    hand = lowest_at(cell, "left", q, NOTHING, FINGER_OPEN_HALF)
+    X = cell.kinematics.tcp_pose("left", q)
     below = np.array([X[0, 3], X[1, 3], hand - 0.1])  # 10 cm below the hand's lowest point
     piece_G = (below - X[:3, 3]) @ X[:3, :3]
-    assert lowest_at(ctx, "left", q, piece_G[None], FINGER_OPEN_HALF) == pytest.approx(hand - 0.1, abs=1e-9)
+    assert lowest_at(cell, "left", q, piece_G[None], FINGER_OPEN_HALF) == pytest.approx(hand - 0.1, abs=1e-9)
 
 
-def test_a_motion_through_or_into_the_table_dips_and_one_beside_its_start_does_not(ctx):
-    table = ctx.cfg.scene.table.top_z
-    assert min(lowest_at(ctx, "left", q, NOTHING, FINGER_OPEN_HALF) for q in (FOLDED, UNFOLDED)) > table + 0.4
-    low = dips(ctx, "left", FOLDED, UNFOLDED, NOTHING, FINGER_OPEN_HALF)
+def test_a_motion_through_or_into_the_table_dips_and_one_beside_its_start_does_not(cell):
+    table = cell.cfg.scene.table.top_z
+    assert min(lowest_at(cell, "left", q, NOTHING, FINGER_OPEN_HALF) for q in (FOLDED, UNFOLDED)) > table + 0.4
+    low = dips(cell, "left", FOLDED, UNFOLDED, NOTHING, FINGER_OPEN_HALF)
     assert low is not None and low < table - 0.05
-    assert dips(ctx, "left", FOLDED, FOLDED + [0.1, 0.0, 0.1, 0.0, 0.1, 0.0, 0.1], NOTHING, FINGER_OPEN_HALF) is None
+    assert dips(cell, "left", FOLDED, FOLDED + [0.1, 0.0, 0.1, 0.0, 0.1, 0.0, 0.1], NOTHING, FINGER_OPEN_HALF) is None
     down = np.array([0.0, 1.7, 0.0, -0.1, 0.0, 1.5, 0.8])  # the arm stretched out into the table
-    assert lowest_at(ctx, "left", down, NOTHING, FINGER_OPEN_HALF) < table
-    assert dips(ctx, "left", FOLDED, down, NOTHING, FINGER_OPEN_HALF) is not None  # ending there too
+    assert lowest_at(cell, "left", down, NOTHING, FINGER_OPEN_HALF) < table
+    assert dips(cell, "left", FOLDED, down, NOTHING, FINGER_OPEN_HALF) is not None  # ending there too
     # a motion that starts low (a piece just lifted) may stay about as low
     start = FOLDED * [1, 1, 0, 1, 1, 1, 1]
-    assert dips(ctx, "left", start, start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], NOTHING, FINGER_OPEN_HALF) is None
+    assert dips(cell, "left", start, start + [0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], NOTHING, FINGER_OPEN_HALF) is None
 
 
-def test_first_dip_names_the_arm_and_how_low_on_any_leg_of_the_path(ctx):
-    q0 = {arm: ctx.state(arm).q for arm in ("left", "right")}
+def test_first_dip_names_the_arm_and_how_low_on_any_leg_of_the_path(cell):
+    q0 = {arm: cell.state(arm).q for arm in ("left", "right")}
     halves = {arm: FINGER_OPEN_HALF for arm in q0}
     nothing = {arm: NOTHING for arm in q0}
     up = {**q0, "left": FOLDED}
-    assert first_dip(ctx, [q0, up], nothing, halves) is None
-    why = first_dip(ctx, [q0, up, {**up, "left": UNFOLDED}], nothing, halves)
+    assert first_dip(cell, [q0, up], nothing, halves) is None
+    why = first_dip(cell, [q0, up, {**up, "left": UNFOLDED}], nothing, halves)
     assert why is not None and why.startswith("left down to -") and why.endswith("cm above the table"), why

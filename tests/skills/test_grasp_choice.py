@@ -9,6 +9,7 @@ import pytest
 
 from models.plan import AssemblyPlan, GraspPose
 from skills.align.reach import CLEAR, CLEAR_WIDE, MEETS
+from skills.motion import solve_ik_within_limits
 from skills.pick import grasp_choice
 from skills.pick.grasp_choice import candidate_sets, choose_grasps
 from skills.pick.params import PickParams
@@ -102,25 +103,6 @@ def test_among_equal_fits_the_hands_with_room_to_spare_are_chosen(setup):
     assert chosen.clears_pieces == {"left": True, "right": True}
 
 
-@pytest.fixture(scope="module")
-def cell():
-    """A context on the default two-Panda cell's kinematics, the arms at their start poses."""
-    from dataclasses import replace
-    from pathlib import Path
-
-    from runtime.config import load_config
-    from runtime.kinematics import Kinematics
-    from tests.skills.fake_robot import FakeController, fake_context
-
-    cfg = load_config(Path(__file__).resolve().parents[2] / "robot.yaml", [])
-    controller = FakeController()
-    for arm in cfg.arms:
-        controller.measured[arm.name] = replace(controller.measured[arm.name], q=np.asarray(arm.q0, dtype=float))
-    context = fake_context(controller)
-    context.cfg, context.kinematics = cfg, Kinematics(cfg.arms)
-    return context
-
-
 def _tilted_grasp(fingers_up_down: bool) -> np.ndarray:
     """A TCP pose of the left arm 3 cm above the table, approaching 45 deg down towards the other arm, the
     fingers closing across (along x) or up and down (in the approach's vertical plane)."""
@@ -135,8 +117,6 @@ def _tilted_grasp(fingers_up_down: bool) -> np.ndarray:
 def test_a_hand_whose_palm_goes_into_the_table_is_refused_and_a_grasp_clear_of_it_is_reached(cell):
     # Closing up and down, the hand (its palm 11 cm each way along the finger line) goes 2 cm into the table;
     # closing across, it stays 1.4 cm above.
-    from skills.motion import solve_ik_within_limits
-
     across, up_down = (solve_ik_within_limits(cell, "left", _tilted_grasp(f)) for f in (False, True))
     assert across is not None and up_down is not None
     assert not grasp_choice.into_table(cell, "left", across)
