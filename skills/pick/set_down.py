@@ -12,7 +12,7 @@ from skills.context import SkillContext
 from skills.geometry import inverse, pose_error, translated
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.pick.approach import approach
-from skills.pick.grasp_choice import Choice
+from skills.pick.grasp_choice import Choice, into_table
 from skills.pick.params import PickParams
 
 # Where the hand may let go: (TCP pose at the hand holding the piece at X_WP) -> the TCP poses where
@@ -30,7 +30,8 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str,
     `choose_grasps` found them; `widths`: the opening, skills/pick/approach.py), lift it `turn_lift_m`,
     measure where the piece hangs in the hand (`held`, None: carried rigidly; a friction grasp lets it turn on
     the lift, by up to 45 deg on a rim grasp, and set down as it hangs it topples), set it down at the first
-    of `poses` (at most `turn_poses` of them) the arm reaches from above, let go and go back to `q_start`.
+    of `poses` (at most `turn_poses` of them) the arm reaches from above without going into the table
+    (`into_table`), let go and go back to `q_start`.
     `gap_problem(arm, when)`: pick's grasp check (what is wrong with the finger gap, None if it holds).
     Returns (what happened, for the log and the attempt's reason; whether the piece was set down where
     asked)."""
@@ -59,7 +60,7 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str,
         above = translated(X_WG, np.array([0.0, 0.0, p.turn_lift_m / 2]))
         q_above = solve_ik_within_limits(ctx, arm, above, seed)
         q_place = None if q_above is None else solve_ik_within_limits(ctx, arm, X_WG, q_above)
-        if q_place is not None:
+        if q_place is not None and not into_table(ctx, arm, q_place):
             goal = (k, what, q_above, q_place)
             break
     if goal is None:
@@ -94,5 +95,5 @@ def _corrected(ctx: SkillContext, p: PickParams, arm: str, k: int, poses: SetDow
         return
     options = poses(X_now, X_WP)
     q = solve_ik_within_limits(ctx, arm, options[k][0], q_place) if k < len(options) else None
-    if q is not None:
+    if q is not None and not into_table(ctx, arm, q):  # a piece hanging far off: its pose may put the hand low
         yield from move_until_blocked(ctx, {arm: q}, p.approach_speed, accel=p.lift_accel)
