@@ -1,5 +1,7 @@
 """The robot bridge's latency on loopback: prints one JSON object.
 
+codec_us: the time to encode and to decode one set point and one state (the fixed binary layout,
+transport/packed.py), the mean over 5000 of each.
 round_trip_ms_*: a set point from `FrankaBackend` -> the sim twin bridge (applied as soon as it arrives;
 the bridge publishes the state again with it applied) -> that state, back at the runtime; measured over
 a sinusoid streamed at the control rate, one set point per tick, sent when the tick's state arrives (as
@@ -20,6 +22,7 @@ import statistics
 import sys
 import tempfile
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +30,7 @@ import zenoh
 
 from hw.franka.backend import FrankaBackend
 from hw.franka.keys import BridgeKeys
-from hw.franka.messages import ArmReport
+from hw.franka.messages import ArmReport, Setpoint
 from hw.franka.spec import BridgeSpec
 from hw.types import JointCommand
 from runtime.config import load_config
@@ -93,11 +96,22 @@ def episode_command_ages() -> tuple[list[float], str]:
     return streamed, f"{verdict.status}: {verdict.reason}"
 
 
+def codec_times(repeats: int = 5000) -> dict[str, float]:
+    """Microseconds per encode / decode of a set point and of a state."""
+    setpoint = Setpoint("bench", 5, np.zeros(7), np.zeros(7), 1.0, 0.05)
+    state = ArmReport("left", 1, 1.0, np.zeros(7), np.zeros(7), np.zeros(7), 0.04, 0.0, 5, 0.002, False, (), "", "Move")
+    sent, published = setpoint.encode(), state.encode()
+    calls = {"setpoint_encode": setpoint.encode, "setpoint_decode": lambda: Setpoint.decode(sent),
+             "state_encode": state.encode, "state_decode": lambda: ArmReport.decode(published)}
+    return {name: round(timeit.timeit(call, number=repeats) / repeats * 1e6, 1) for name, call in calls.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--ticks", type=int, default=1500)
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
+    codec = codec_times()
     rtts = round_trips(args.ticks)
     ages, status = episode_command_ages()
     print(json.dumps({
@@ -106,7 +120,7 @@ def main() -> None:
         "round_trip_ms_p90": round(float(np.percentile(rtts, 90)), 3),
         "command_age_ms_p99": round(float(np.percentile(ages, 99)), 3),
         "command_age_ms_median": round(statistics.median(ages), 3),
-        "round_trips": len(rtts), "episode_ticks": len(ages), "episode_status": status,
+        "codec_us": codec, "round_trips": len(rtts), "episode_ticks": len(ages), "episode_status": status,
         "conditions": {"machine": platform.machine(), "cpus": os.cpu_count(), "load_avg_1m": [round(load_before, 2), round(os.getloadavg()[0], 2)],
                        "python": sys.version.split()[0], "transport": "zenoh peer, tcp/127.0.0.1"},
     }))
