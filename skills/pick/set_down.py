@@ -8,6 +8,7 @@ from collections.abc import Callable, Generator
 import numpy as np
 
 from hw.panda import limits as panda
+from perception.observation import Observation
 from skills.context import SkillContext
 from skills.geometry import inverse, pose_error, translated
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
@@ -23,11 +24,11 @@ CORRECT_M, CORRECT_DEG = 0.005, 5.0  # a piece hanging further off its set-down 
 HeldPose = Callable[[str, np.ndarray], np.ndarray]
 
 
-def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
+def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation, X_WP: np.ndarray,
              poses: SetDownPoses, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None],
              held: HeldPose | None = None) -> Generator[None, None, tuple[str, bool]]:
     """Pick the piece (at X_WP, its model frame) with the one arm's grasp in `chosen` (its joint goals as
-    `choose_grasps` found them; `widths`: the opening, skills/pick/approach.py), lift it `turn_lift_m`,
+    `choose_grasps` found them; `seen`: the view they were planned from, skills/pick/approach.py), lift it `turn_lift_m`,
     measure where the piece hangs in the hand (`held`, None: carried rigidly; a friction grasp lets it turn on
     the lift, by up to 45 deg on a rim grasp, and set down as it hangs it topples), set it down at the first
     of `poses` (at most `turn_poses` of them) the arm reaches from above without going into the table
@@ -36,7 +37,7 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str,
     Returns (what happened, for the log and the attempt's reason; whether the piece was set down where
     asked)."""
     (arm, (grasp, q_pre, q_grasp, _)), = chosen.items()
-    if why := (yield from approach(ctx, p, chosen, widths, {arm: q_start})):
+    if why := (yield from approach(ctx, p, chosen, seen, {arm: q_start})):
         return why, False
     X_hand = ctx.tcp_pose(arm)
     in_hand = inverse(X_hand) @ X_WP

@@ -37,7 +37,7 @@ from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
-from skills.pick.approach import approach, opening_widths
+from skills.pick.approach import approach
 from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
@@ -149,8 +149,8 @@ class PickSkill(Skill):
         log_grasps(ctx, "/world/pick/chosen", [c[0] for c in chosen.values()], (60, 220, 90), length=0.08)
         ctx.log(f"pick attempt {ctx.attempt}: " + ", ".join(
             f"{arm} at {np.round(c[0].contact_point, 3).tolist()}" for arm, c in chosen.items()))
-        widths = opening_widths(ctx.task.plan_observation, chosen)
-        if why := (yield from approach(ctx, p, chosen, widths, {arm: self._start_pose(arm) for arm in active})):
+        seen = ctx.task.plan_observation
+        if why := (yield from approach(ctx, p, chosen, seen, {arm: self._start_pose(arm) for arm in active})):
             return Result.fail(why)
         failures: dict[str, str | None] = {arm: None for arm in active}
         try:
@@ -277,12 +277,12 @@ class PickSkill(Skill):
         arm, pose, seam = turn
         chosen = {arm: choice.grasps[arm]}
         grasp = chosen[arm][0]
-        widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
+        seen = ctx.task.plan_observation  # the plan's view, forgotten below
         ctx.log(f"pick: no grasp set lets the hands meet; {arm} turns {grasp.part!r} seam-down first (its seam "
                 f"faces {seam_off_down_deg(seam):.0f} deg from down)", "WARN")
         ctx.task.turns += 1  # counted now: a turn cut short by the state's timeout counts too
         ctx.task.forget_plan()  # the piece will lie elsewhere
-        outcome = yield from turn_seam_down(ctx, p, chosen, widths, pose, ctx.task.imaginary_points[grasp.part],
+        outcome = yield from turn_seam_down(ctx, p, chosen, seen, pose, ctx.task.imaginary_points[grasp.part],
                                             seam, self._start_pose(arm), self._gap_problem)
         ctx.log(f"pick: {arm}: {outcome}")
         return Result.fail(f"no grasp set let the hands meet; {arm}: {outcome}")
@@ -324,7 +324,7 @@ class PickSkill(Skill):
         chosen = {arm: choice.grasps[arm]}
         part = chosen[arm][0].part
         pose = poses[part]
-        widths = opening_widths(ctx.task.plan_observation, chosen)  # from the plan's view, forgotten below
+        seen = ctx.task.plan_observation  # the plan's view, forgotten below
         ctx.log(f"pick: {part!r} lies seam-up and {arm}'s hand would meet the other piece whatever grasp it takes; "
                 f"{arm} sets it down for the table to hold", "WARN")
         ctx.task.rest_tries += 1  # counted now: a try cut short by the state's timeout counts too
@@ -333,7 +333,7 @@ class PickSkill(Skill):
         def hand_poses(X_WG: np.ndarray, X_WP: np.ndarray) -> list[tuple[np.ndarray, str]]:
             return rest_poses(X_WG, X_WP, ctx.task.imaginary_points[part], spots, ctx.cfg.scene.table.top_z,
                               p.turn_drop_m, lay=pose)  # upright again, as it lay, if it turned in the hand
-        outcome, placed = yield from set_down(ctx, p, chosen, widths, pose, hand_poses, self._start_pose(arm),
+        outcome, placed = yield from set_down(ctx, p, chosen, seen, pose, hand_poses, self._start_pose(arm),
                                               self._gap_problem, self._held_pose(part))
         if placed:
             ctx.task.resting[arm] = part

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from models.plan import AssemblyPlan
+from perception.observation import Observation
 from skills.context import SkillContext
 from skills.geometry import translated, unit_or_zero
 from skills.hand import HAND_CORNERS
@@ -96,7 +97,7 @@ def placements(X_WG: np.ndarray, X_WP: np.ndarray, points_P: np.ndarray, seam_W:
     return sorted(out, key=lambda pl: (round(pl.seam_off_down_deg / 15), round(pl.drop_m, 2), pl.turn_deg))
 
 
-def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dict[str, float], X_WP: np.ndarray,
+def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation, X_WP: np.ndarray,
                    points_P: np.ndarray, seam_W: np.ndarray, q_start: np.ndarray,
                    gap_problem: Callable[[str, str], str | None]) -> Generator[None, None, str]:
     """Pick the piece with the one arm's grasp in `chosen`, turn it seam-down and set it down (`placements`),
@@ -110,5 +111,5 @@ def turn_seam_down(ctx: SkillContext, p: PickParams, chosen: Choice, widths: dic
                              f"{place.seam_off_down_deg:.0f} deg from facing down")
                 for place in placements(X_now, X_WP_now, points_P, seam_W, ctx.cfg.scene.table.top_z, p.turn_drop_m,
                                         p.turn_max_drop_m, p.turn_max_off_deg)]
-    outcome, _ = yield from set_down(ctx, p, chosen, widths, X_WP, poses, q_start, gap_problem)
+    outcome, _ = yield from set_down(ctx, p, chosen, seen, X_WP, poses, q_start, gap_problem)
     return outcome
