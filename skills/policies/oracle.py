@@ -33,6 +33,7 @@ from skills.hand import (FINGER_LEN, FINGER_OPEN_HALF, FINGER_THICK, HAND_CORNER
 
 MIN_SPAN_M = 0.003  # the thinnest material the fingers pinch (a mug wall is 4-6 mm)
 THIN_WALL_M = 0.012  # material no thicker than this between the pads is one wall
+DENSER = 4  # where no grasp passes among the contact points sampled, this many times as many are tried
 PAIR_POOL = 3  # grasps scored per arm, in multiples of n_candidates, among which to find pairs that clear
 DEPTHS_M = (0.008, 0.014, 0.02)  # how far past the contact point along the approach the TCP is tried
 # Every point between the pads (the box |x| <= PAD_HALF_X, |y| < FINGER_OPEN_HALF, |z| <= PAD_HALF_Z about the
@@ -148,18 +149,22 @@ class OraclePolicy(Policy):
 
     def grasp_candidates(self, arm: str, part: str, X_WP: np.ndarray, alignment: np.ndarray,
                          motion: np.ndarray, other: np.ndarray, rng: np.random.Generator,
-                         relaxed: bool = False, keep: int | None = None) -> list[GraspPose]:
+                         relaxed: bool = False, keep: int | None = None, samples: int | None = None
+                         ) -> list[GraspPose]:
         """Up to `keep` (default n_candidates) scored grasps of `part` (at X_WP) for `arm`, best first.
         `motion`: the world direction the piece moves to assemble, at the alignment pose; `other`: the
-        other piece's surface points (object frame). `relaxed` (when nothing passes): the hand may cross
-        the plane between the pieces."""
+        other piece's surface points (object frame). When nothing passes among `samples` contact points
+        (default `params.samples`), `DENSER` times as many are tried, then `relaxed`: the hand may cross
+        the plane between the pieces (a piece that offers few grasps, a rim or a flat shard, had none in
+        200 points on 3 of 6 tries in a row and ran out of pick's retries)."""
         keep = keep or self.params.n_candidates
+        samples = samples or self.params.samples
         piece = self.asset.piece(part)
         mesh = piece.mesh()
         cloud, cloud_normals = sample_surface(mesh, 3000, rng)
         cloud_w = cloud @ X_WP[:3, :3].T + X_WP[:3, 3]
         cloud_nw = cloud_normals @ X_WP[:3, :3].T
-        contacts, normals = sample_surface(mesh, self.params.samples, rng)
+        contacts, normals = sample_surface(mesh, samples, rng)
         contacts_w = contacts @ X_WP[:3, :3].T + X_WP[:3, 3]
         normals_w = normals @ X_WP[:3, :3].T
         com_w = X_WP[:3, :3] @ np.asarray(piece.com, float) + X_WP[:3, 3]
@@ -187,8 +192,12 @@ class OraclePolicy(Policy):
                                         behind, None if relaxed else seam, arm)
                     if score is not None:
                         scored.append((score, GraspPose(part, X, contact, score), span))
+        if not scored and samples < DENSER * self.params.samples:  # more points first
+            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed, keep,
+                                         DENSER * self.params.samples)
         if not scored and not relaxed:  # better a grasp that may meet the other hand than none
-            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True, keep=keep)
+            return self.grasp_candidates(arm, part, X_WP, alignment, motion, other, rng, relaxed=True, keep=keep,
+                                         samples=samples)
         if not scored:
             raise PlanningError(f"oracle: no collision-free grasp on {part!r} with material between the fingers "
                                 "and the hand behind the piece at the alignment pose")

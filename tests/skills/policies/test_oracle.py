@@ -10,7 +10,7 @@ import trimesh
 
 from models.plan import GraspPose
 from skills.geometry import rotation_about, sample_surface
-from skills.policies.oracle import OraclePolicy, solid_between
+from skills.policies.oracle import OracleParams, OraclePolicy, solid_between
 
 
 def _squeeze_of_box(turn_deg: float) -> float:
@@ -113,3 +113,41 @@ def test_the_pads_hold_a_cube_squarely_across_its_faces_and_not_beside_it_or_acr
     assert held is not None and span[1] - span[0] == pytest.approx(0.03, abs=1e-3) and squeeze > 0.99
     assert beside is None
     assert diagonal is None
+
+
+def test_a_piece_with_few_grasps_gets_more_contact_points_before_the_oracle_gives_up():
+    """A 3 x 3 x 4 cm tab on a 30 x 30 cm slab lying flat: the tab is 3 % of the surface, the only place the
+    fingers pinch. Ten contact points hardly ever land there (no grasp on any of these seeds with ten
+    alone); with `DENSER` times as many tried before giving up, most seeds find one."""
+    from models.planner import PlanningError
+
+    slab = trimesh.creation.box(extents=(0.3, 0.3, 0.01))
+    slab.apply_translation((0.0, 0.0, 0.005))
+    tab = trimesh.creation.box(extents=(0.03, 0.03, 0.04))
+    tab.apply_translation((0.0, 0.0, 0.03))
+    shape = trimesh.util.concatenate([slab, tab])
+
+    class Piece:
+        name, com = "piece_0", shape.centroid
+
+        @staticmethod
+        def mesh() -> trimesh.Trimesh:
+            return shape
+
+    class Asset:
+        pieces = [Piece()]
+
+        def piece(self, name: str):
+            return Piece()
+
+    oracle = OraclePolicy(truth=None, asset=Asset(), params=OracleParams(samples=10))
+    found = 0
+    for seed in range(8):
+        try:
+            grasps = oracle.grasp_candidates("left", "piece_0", np.eye(4), np.eye(4), np.array([0.0, 1.0, 0.0]),
+                                             np.full((1, 3), 5.0), np.random.default_rng(seed))
+        except PlanningError:
+            continue
+        found += 1
+        assert all(abs(g.contact_point[0]) <= 0.016 and abs(g.contact_point[1]) <= 0.016 for g in grasps)
+    assert found >= 5
