@@ -11,7 +11,10 @@ import numpy as np
 from perception.observation import Observation, PartCloud
 from perception.registration import Model, Plausibility, register, register_near
 from skills.context import SkillContext
+from skills.geometry import pose_error
+from skills.hand import PAD_HALF_X, PAD_HALF_Z
 
+GRIP_TOLERANCE_M = 0.01
 REGISTRATION_STARTS = 128  # rotations tried from scratch (many pieces look alike turned)
 REGISTRATION_POINTS = 512  # the observed cloud is thinned to about this many points
 
@@ -33,13 +36,31 @@ def register_on_table(ctx: SkillContext, obs: Observation) -> dict[str, np.ndarr
     return {part: cache[part] for part in obs.parts if part in cache}
 
 
-def register_held(ctx: SkillContext, part: str, seen: PartCloud, guess: np.ndarray, max_rms: float
-                  ) -> tuple[np.ndarray | None, float]:
-    """(the pose of a held piece's model frame in the world, None where the view does not fit; the residual):
-    its imaginary-shape part registered onto the camera's view `seen` from `guess` (where the hand carried
-    it), searched for around `guess` where the residual exceeds `max_rms` (the piece slipped in the hand)."""
+def register_held(ctx: SkillContext, arm: str, part: str, seen: PartCloud, guess: np.ndarray, max_rms: float
+                  ) -> tuple[np.ndarray | None, str]:
+    """(the pose of the model frame of the piece `arm` holds, in the world, None where the view does not fit;
+    how well it fits): its imaginary-shape part registered onto the camera's view `seen` from `guess` (where
+    the hand carried it), searched for around `guess` where the residual exceeds `max_rms` (the piece slipped
+    in the hand) or the pose leaves the fingers on nothing (`in_grip`)."""
     model = Model(ctx.task.imaginary_points[part], ctx.task.imaginary_normals.get(part))
     X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
-    if rms > max_rms:
+    if rms > max_rms or not in_grip(ctx, arm, part, X_WP):
         X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
-    return (X_WP if rms <= max_rms else None), rms
+    if rms > max_rms:
+        return None, f"registration residual {rms * 1000:.1f} mm > max_icp_rms_m {max_rms * 1000:.1f} mm"
+    if not in_grip(ctx, arm, part, X_WP):
+        return None, (f"registered {pose_error(X_WP, guess)[0] * 1000:.0f} mm off the hand's carry, with nothing "
+                      "between the closed fingers")
+    return X_WP, f"residual {rms * 1000:.1f} mm"
+
+
+def in_grip(ctx: SkillContext, arm: str, part: str, X_WP: np.ndarray) -> bool:
+    """Whether the piece, its model frame at X_WP, has material where `arm`'s fingers close (between the pads,
+    within `GRIP_TOLERANCE_M`): while they hold it, a pose that leaves them on nothing is a wrong fit (measured:
+    a held piece registered 274 mm and 99 deg off the hand, set down from there)."""
+    X_WG = ctx.tcp_pose(arm)
+    points = ctx.task.imaginary_points[part] @ X_WP[:3, :3].T + X_WP[:3, 3]
+    q = (points - X_WG[:3, 3]) @ X_WG[:3, :3]
+    half = ctx.state(arm).gripper_width / 2
+    return bool(np.any((np.abs(q[:, 0]) <= PAD_HALF_X + GRIP_TOLERANCE_M) & (np.abs(q[:, 1]) <= half + GRIP_TOLERANCE_M)
+                       & (np.abs(q[:, 2]) <= PAD_HALF_Z + GRIP_TOLERANCE_M)))

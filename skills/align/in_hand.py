@@ -37,10 +37,9 @@ class HeuristicAlign(AlignSkill):
             if (seen := views.get(part)) is None:
                 continue
             guess = ctx.tcp_pose(arm) @ X_GP
-            X_WP, rms = register_held(ctx, part, seen, guess, p.max_icp_rms_m)  # searched around if it slipped
+            X_WP, fit = register_held(ctx, arm, part, seen, guess, p.max_icp_rms_m)  # searched around if it slipped
             if X_WP is None:  # the view does not fit (the hand hides too much): keep the carried pose
-                ctx.log(f"align: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m "
-                        f"{p.max_icp_rms_m * 1000:.1f} mm; in-hand pose carried with the hand", "WARN")
+                ctx.log(f"align: {part!r} in {arm}'s hand: {fit}; in-hand pose carried with the hand", "WARN")
                 continue
             out[arm] = inverse(ctx.tcp_pose(arm)) @ X_WP
             last[arm] = (tcp_grasp, out[arm])

@@ -470,10 +470,9 @@ class HeuristicPick(PickSkill):
         except (PlanningError, KeyError) as exc:
             self.ctx.log(f"pick: {part!r} in {arm}'s hand not measured ({exc}); carried with the hand", "WARN")
             return carried
-        X_WP, rms = register_held(self.ctx, part, seen, carried, self.params.max_icp_rms_m)
+        X_WP, fit = register_held(self.ctx, arm, part, seen, carried, self.params.max_icp_rms_m)
         if X_WP is None:
-            self.ctx.log(f"pick: {part!r} in {arm}'s hand: registration residual {rms * 1000:.1f} mm > max_icp_rms_m; "
-                         "carried with the hand", "WARN")
+            self.ctx.log(f"pick: {part!r} in {arm}'s hand: {fit}; carried with the hand", "WARN")
             return carried
         return X_WP
 
