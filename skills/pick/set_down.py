@@ -28,11 +28,11 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
              poses: SetDownPoses, q_start: np.ndarray, gap_problem: Callable[[str, str], str | None],
              held: HeldPose | None = None) -> Generator[None, None, tuple[str, bool]]:
     """Pick the piece (at X_WP, its model frame) with the one arm's grasp in `chosen` (its joint goals as
-    `choose_grasps` found them; `seen`: the view they were planned from, skills/pick/approach.py), lift it `turn_lift_m`,
-    measure where the piece hangs in the hand (`held`, None: carried rigidly; a friction grasp lets it turn on
-    the lift, by up to 45 deg on a rim grasp, and set down as it hangs it topples), set it down at the first
-    of `poses` (at most `turn_poses` of them) the arm reaches from above without going into the table
-    (`into_table`), let go and go back to `q_start`.
+    `choose_grasps` found them; `seen`: the view they were planned from, skills/pick/approach.py), lift it
+    `turn_lift_m`, measure where the piece hangs in the hand (`held`, None: carried rigidly; a friction grasp
+    lets it turn on the lift, by up to 45 deg on a rim grasp, and set down as it hangs it topples), set it down
+    at the first of `poses` (at most `turn_poses` of them) the arm reaches from above without going into the
+    table (`into_table`), let go and go back to `q_start`.
     `gap_problem(arm, when)`: pick's grasp check (what is wrong with the finger gap, None if it holds).
     Returns (what happened, for the log and the attempt's reason; whether the piece was set down where
     asked)."""
