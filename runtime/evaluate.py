@@ -111,6 +111,7 @@ def summarise(rows: list[dict]) -> dict:
                  for metric in ("success_paper", "success_strict")}
     return {"overall": rates(rows), "categories": {c: rates(g) for c, g in sorted(by_category.items())},
             "failed_phases": failures(rows), "intervals_95": {k: list(v) for k, v in intervals.items()},
+            "assembled_but_failed": assembled_but_failed(rows),
             "wall_time_median_s": walls[len(walls) // 2] if walls else None}
 
 
@@ -118,6 +119,15 @@ def failures(rows: list[dict]) -> dict[str, int]:
     """Episodes that did not succeed (by the task's criterion), by the phase that failed them; one without a
     phase (an error before any state ran) counts under its status. With the successes they add up to all."""
     return dict(Counter(r["failed_phase"] or r["status"] for r in rows if r["status"] != "succeeded"))
+
+
+def assembled_but_failed(rows: list[dict]) -> dict[str, list[int]]:
+    """metric -> the seeds of the episodes that count as assembled by it although the run did not succeed (the
+    pieces mated, but the episode ran out of `task.max_sim_time_s` or a skill failed after): the metrics are
+    read from the poses at the end, the status from how the run ended, so the rates and the successes differ
+    by these."""
+    return {metric: [r["seed"] for r in rows if r[metric] and r["status"] != "succeeded"]
+            for metric in ("success_paper", "success_strict")}
 
 
 def format_table(summary: dict) -> str:
@@ -134,6 +144,12 @@ def format_table(summary: dict) -> str:
     lines.append("")
     lines.append("failures by phase: " + (", ".join(f"{k}: {v}" for k, v in sorted(summary["failed_phases"].items()))
                                          or "none"))
+    unfinished = summary.get("assembled_but_failed", {})
+    for metric, name in (("success_paper", "the paper's metric"), ("success_strict", "the strict metric")):
+        if seeds := unfinished.get(metric):
+            lines.append(f"of the failures, assembled by {name} when the run ended: {len(seeds)} "
+                         f"(seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}): counted in its rate, "
+                         "not in 'succeeded'")
     if "episodes_per_hour" in summary:
         workers = summary["workers"] or "the Ray cluster's"
         lines.append(f"throughput: {summary['episodes_per_hour']:.0f} episodes/h with {workers} worker(s) "

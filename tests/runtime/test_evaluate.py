@@ -51,6 +51,8 @@ def test_summary_table_and_result_files(tmp_path):
     table = format_table(summary)
     assert "Mug" in table and " 50.0%" in table and "25.0%" in table and "pick: 1" in table
     assert "95 % interval of ALL (Wilson): paper 15.0-85.0%" in table
+    assert summary["assembled_but_failed"] == {"success_paper": [], "success_strict": []}
+    assert "when the run ended" not in table
     write_results(tmp_path, rows, summary)
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["summary"]["overall"]["episodes"] == 4 and len(saved["episodes"]) == 4
@@ -72,3 +74,15 @@ def test_parallel_episodes_with_launched_services_get_their_own_ports_and_prefix
     endpoints = {c.services.perception.endpoint for c in cfgs} | {c.services.affordance.endpoint for c in cfgs}
     assert len(endpoints) == 4 and all(e.startswith("tcp/127.0.0.1:") for e in endpoints)
     assert cfgs[0].services.prefix != cfgs[1].services.prefix
+
+
+def test_an_episode_assembled_when_it_ran_out_of_time_is_named_beside_the_rates():
+    """The rates come from the poses at the end, `succeeded` from how the run ended: an episode whose pieces
+    mated before the time ran out counts in the paper rate but not as a success, and the summary says which."""
+    late = {**_row(7, "Mug", True, True, "assemble"), "reason": "episode exceeded task.max_sim_time_s = 40 s"}
+    summary = summarise([_row(0, "Mug", True, False, None), late, _row(9, "Bowl", False, False, "pick")])
+    assert summary["overall"]["succeeded"] == 1 and summary["overall"]["success_paper"] == 2 / 3
+    assert summary["assembled_but_failed"] == {"success_paper": [7], "success_strict": [7]}
+    table = format_table(summary)
+    assert "of the failures, assembled by the paper's metric when the run ended: 1 (seed 7)" in table
+    assert "assembled by the strict metric when the run ended: 1 (seed 7)" in table
