@@ -25,10 +25,12 @@ _PAD_X = np.array([x for x, _ in PAD_POINTS_XZ])
 _PAD_Z = np.array([z for _, z in PAD_POINTS_XZ])
 
 
-def between_pads(points_G: np.ndarray) -> np.ndarray:
-    """(N,) bool: points (TCP frame) in the pad area, between the open fingers."""
-    return (np.abs(points_G[:, 0]) <= PAD_HALF_X) & (np.abs(points_G[:, 2]) <= PAD_HALF_Z) & \
-        (np.abs(points_G[:, 1]) < panda.GRIPPER_WIDTH_MAX / 2)
+def between_pads(points_G: np.ndarray, half_width: float = panda.GRIPPER_WIDTH_MAX / 2, margin: float = 0.0
+                 ) -> np.ndarray:
+    """(N,) bool: points (TCP frame) in the pad area grown by `margin`, between fingers `half_width` from the
+    TCP (default open)."""
+    return (np.abs(points_G[:, 0]) <= PAD_HALF_X + margin) & (np.abs(points_G[:, 2]) <= PAD_HALF_Z + margin) & \
+        (np.abs(points_G[:, 1]) < half_width)
 
 
 class PointSets:

@@ -12,7 +12,7 @@ from perception.observation import Observation, PartCloud
 from perception.registration import Model, Plausibility, register, register_near
 from skills.context import SkillContext
 from skills.geometry import pose_error
-from skills.hand import PAD_HALF_X, PAD_HALF_Z
+from skills.hand import between_pads
 
 GRIP_TOLERANCE_M = 0.01
 REGISTRATION_STARTS = 128  # rotations tried from scratch (many pieces look alike turned)
@@ -44,11 +44,13 @@ def register_held(ctx: SkillContext, arm: str, part: str, seen: PartCloud, guess
     in the hand) or the pose leaves the fingers on nothing (`in_grip`)."""
     model = Model(ctx.task.imaginary_points[part], ctx.task.imaginary_normals.get(part))
     X_WP, rms = register(seen.points, model, guess, observed_normals=seen.normals)
-    if rms > max_rms or not in_grip(ctx, arm, part, X_WP):
+    held = rms <= max_rms and in_grip(ctx, arm, part, X_WP)
+    if not held:
         X_WP, rms = register_near(seen.points, model, guess, observed_normals=seen.normals)
+        held = rms <= max_rms and in_grip(ctx, arm, part, X_WP)
     if rms > max_rms:
         return None, f"registration residual {rms * 1000:.1f} mm > max_icp_rms_m {max_rms * 1000:.1f} mm"
-    if not in_grip(ctx, arm, part, X_WP):
+    if not held:
         return None, (f"registered {pose_error(X_WP, guess)[0] * 1000:.0f} mm off the hand's carry, with nothing "
                       "between the closed fingers")
     return X_WP, f"residual {rms * 1000:.1f} mm"
@@ -60,7 +62,5 @@ def in_grip(ctx: SkillContext, arm: str, part: str, X_WP: np.ndarray) -> bool:
     a held piece registered 274 mm and 99 deg off the hand, set down from there)."""
     X_WG = ctx.tcp_pose(arm)
     points = ctx.task.imaginary_points[part] @ X_WP[:3, :3].T + X_WP[:3, 3]
-    q = (points - X_WG[:3, 3]) @ X_WG[:3, :3]
-    half = ctx.state(arm).gripper_width / 2
-    return bool(np.any((np.abs(q[:, 0]) <= PAD_HALF_X + GRIP_TOLERANCE_M) & (np.abs(q[:, 1]) <= half + GRIP_TOLERANCE_M)
-                       & (np.abs(q[:, 2]) <= PAD_HALF_Z + GRIP_TOLERANCE_M)))
+    half = ctx.state(arm).gripper_width / 2 + GRIP_TOLERANCE_M
+    return bool(between_pads((points - X_WG[:3, 3]) @ X_WG[:3, :3], half, GRIP_TOLERANCE_M).any())

@@ -41,12 +41,17 @@ def _lowest(ctx: SkillContext, arm: str, q: np.ndarray, points_G: np.ndarray) ->
     return min(lowest_link_z(ctx.kinematics.link_poses(arm, q)), float((points_G @ X[:3, :3].T + X[:3, 3])[:, 2].min()))
 
 
+def joint_line(q0: np.ndarray, q1: np.ndarray) -> list[np.ndarray]:
+    """`PATH_SAMPLES` joint positions along the straight line from q0 to q1, both ends included."""
+    return [q0 + s * (q1 - q0) for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
+
+
 def dips(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, carried_G: np.ndarray,
          finger_half: float) -> float | None:
     """How low the motion from q0 to q1 takes the arm where it goes `DIP_TOLERANCE_M` below the table's
     clearance and below where it starts (None: it does not)."""
     points_G = _in_hand(carried_G, finger_half)
-    lows = [_lowest(ctx, arm, q0 + s * (q1 - q0), points_G) for s in np.linspace(0.0, 1.0, PATH_SAMPLES)]
+    lows = [_lowest(ctx, arm, q, points_G) for q in joint_line(q0, q1)]
     floor = min(ctx.cfg.scene.table.top_z + TABLE_CLEARANCE_M, lows[0]) - DIP_TOLERANCE_M
     return min(lows) if min(lows) < floor else None
 

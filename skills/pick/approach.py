@@ -14,7 +14,7 @@ from collections.abc import Generator
 import numpy as np
 
 from perception.observation import Observation
-from skills.align.carry import PATH_SAMPLES
+from skills.align.carry import joint_line
 from skills.arm_clearance import arm_touches, chain_segments
 from skills.context import SkillContext
 from skills.geometry import translated
@@ -64,8 +64,7 @@ def passes_pieces(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, p
     """Whether the joint-space motion q0 -> q1 brings the arm's capsules or its hand (fingers `finger_half`
     from the TCP) within `CLEAR_OF_PIECES_M` of `pieces` (world points) between its ends."""
     kinematics = ctx.kinematics
-    for s in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:-1]:
-        q = q0 + s * (q1 - q0)
+    for q in joint_line(q0, q1)[1:-1]:
         if arm_touches(pieces, chain_segments(kinematics.link_poses(arm, q)), kinematics.tcp_pose(arm, q),
                        CLEAR_OF_PIECES_M, finger_half):
             return True
