@@ -22,9 +22,13 @@ class PickParams(SkillParams):
     approach_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.25
     lift_speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # the lift, the piece in a friction grasp:
     lift_accel: Annotated[float, Field(gt=0.0, le=1.0)] = 0.15  # ... gently (fractions of the limits)
-    # The hold test after the lift: fingers closing more than `max_slide_m` within `hold_test_s` are a slide.
+    # The hold test after the lift: fingers closing more than `max_slide_m` within `hold_test_s` are a slide,
+    # unless they close no more than that in one of the `hold_retests` windows after it (the grip settled).
+    # A piece that turns slowly in the pads closes them ~1 mm in 0.3 s and is held through the carry (measured:
+    # 48 -> 25 mm over 12 s, the pieces then assembled); one sliding out of the grip closes them faster.
     hold_test_s: Annotated[float, Field(ge=0.0, le=2.0)] = 0.3
-    max_slide_m: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005
+    max_slide_m: Annotated[float, Field(gt=0.0, le=0.01)] = 0.002
+    hold_retests: Annotated[int, Field(ge=0, le=5)] = 1
     # heuristic/service: a held piece's camera registration fits within this, else it counts as carried rigidly.
     max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
     # The grasps are chosen so that both arms reach an alignment pose `alignment_gap_m` apart (align's gap_m)

@@ -423,15 +423,28 @@ class PickSkill(Skill):
     def _hold_test(self, arms: list[str]) -> Generator[None, None, dict[str, str]]:
         """After the lift, the piece hangs in the grip for `hold_test_s`: fingers that keep closing are a
         piece sliding out of a friction grasp (along a taper, or off an edge), so it is put back rather
-        than carried. arm -> why, for the hands that slid."""
-        p = self.params
+        than carried. Fingers that closed more than `max_slide_m` are watched for up to `hold_retests`
+        windows more: a piece that slid a little and then held still (the pads seated on a face that holds)
+        passes. arm -> why, for the hands that kept sliding."""
+        ctx, p = self.ctx, self.params
         if not arms or p.hold_test_s <= 0.0:
             return {}
-        before = {arm: self.ctx.state(arm).gripper_width for arm in arms}
-        yield from self.ctx.wait(p.hold_test_s)
-        slid = {arm: before[arm] - self.ctx.state(arm).gripper_width for arm in arms}
-        return {arm: f"{arm}: the piece slid in the grip after the lift (fingers closed {d * 1000:.1f} mm in "
-                     f"{p.hold_test_s:g} s)" for arm, d in slid.items() if d > p.max_slide_m}
+        start = {arm: ctx.state(arm).gripper_width for arm in arms}
+        sliding = list(arms)
+        for window in range(1 + p.hold_retests):
+            before = {arm: ctx.state(arm).gripper_width for arm in sliding}
+            yield from ctx.wait(p.hold_test_s)
+            held = [arm for arm in sliding if before[arm] - ctx.state(arm).gripper_width <= p.max_slide_m]
+            for arm in held:
+                if window:
+                    ctx.log(f"pick: {arm}'s piece slid {(start[arm] - before[arm]) * 1000:.1f} mm in the grip, "
+                            f"then held still for {p.hold_test_s:g} s")
+            sliding = [arm for arm in sliding if arm not in held]
+            if not sliding:
+                break
+        return {arm: f"{arm}: the piece slid in the grip after the lift (fingers closed "
+                     f"{(start[arm] - ctx.state(arm).gripper_width) * 1000:.1f} mm in "
+                     f"{(1 + p.hold_retests) * p.hold_test_s:g} s)" for arm in sliding}
 
     def _gap_problem(self, arm: str, when: str) -> str | None:
         """The grasp check: the fingers stopped on something. Each check's gap is recorded

@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from hw.types import ArmState
+from runtime.recorder import Recorder
 from skills.context import SkillContext
 from skills.ports import IkTolerance
 from skills.until import Until
@@ -65,7 +66,8 @@ class FakeController:
 def fake_context(controller: FakeController, **fields) -> SkillContext:
     cfg = SimpleNamespace(arm_names=controller.arms, limits=SimpleNamespace(q_min=lambda: np.full(7, -3.0),
                                                                             q_max=lambda: np.full(7, 3.0)))
-    return SkillContext(cfg=cfg, robot=controller, kinematics=None, recorder=None, rng=np.random.default_rng(0),
+    return SkillContext(cfg=cfg, robot=controller, kinematics=None,
+                        recorder=Recorder(None, "test", "test", controller.arms, []), rng=np.random.default_rng(0),
                         ik_tolerance=IkTolerance(1e-3, 0.01), **fields)
 
 
