@@ -11,9 +11,9 @@ import numpy as np
 from models.plan import AssemblyPlan, GraspPose
 from skills.align.carry import lowest_at
 from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_AT_GAP_WIDE, CLEAR_WIDE, MEETS, UNREACHABLE,
-                                alignment_fit, finger_half, fingers_on_pieces)
+                                alignment_fit, finger_half, fingers_on_pieces, goals_at)
 from skills.context import SkillContext
-from skills.geometry import inverse, translated
+from skills.geometry import inverse, rotation_about, translated
 from skills.hand import HAND_CLEARANCE_M, HAND_ROOM_M, assembly_sweep, clear_once_assembled, hands_collide
 from skills.motion import solve_ik_within_limits
 from skills.pick.params import PickParams
@@ -26,6 +26,10 @@ _NOTHING_HELD = np.zeros((0, 3))
 # Where the table holds a piece, the other arm's grasps checked for reaching onto it: the set-down spot is
 # chosen by them (skills/pick/rest.py), and the grasp afterwards among at least as many.
 ONTO_CHECKS = 8
+# ... and whether the arm still reaches onto it with its piece turned this far about the fingers' line either
+# way: `align` has that one pose only, and a piece turns in a friction grasp on the lift (4-13 deg on the
+# heuristic's seeds 1, 9 and 24, each then put back: a grasp at the edge of the arm's reach).
+ONTO_TURN_DEG = 10.0
 
 # How a set's hands clear each other and the other pieces once assembled (`choose_grasps`): with room to
 # spare between the hands (skills/hand.HAND_ROOM_M), by the clearance only; 0: they do not.
@@ -53,8 +57,9 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     ones: arm -> TCP pose) clear each other once assembled (with room to spare, or by the clearance), then
     the earliest in `candidate_sets`' order. Only the first `params.alignment_checks` sets in that order are
     checked for alignment (an IK search each), those whose hands clear best first; the rest count as not
-    reached. Where the table holds a piece, at
-    least `ONTO_CHECKS`, as many as the set-down spot was chosen by (skills/pick/rest.py).
+    reached. Where the table holds a piece, at least `ONTO_CHECKS` are checked, as many as the set-down
+    spot was chosen by (skills/pick/rest.py), and before all else come the grasps from which the arm
+    still reaches onto it with its piece turned in the grip (`reached_if_turned`).
     Marks the candidates tried in `ctx.task.tried_grasps`; returns what is wrong if an arm has none
     left. `poses`: where the pieces' model frames lie (empty: every grasp counts as clearing)."""
     tried = {arm: ctx.task.tried_grasps.setdefault(arm, []) for arm in active}
@@ -96,20 +101,21 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             yield from ((combo, level) for combo in order if cleared[combo] == level)
 
     fits: list[int] = []
-    best: tuple[tuple[int, int], tuple[int, ...]] | None = None
+    best: tuple[tuple[bool, int, int], tuple[int, ...]] | None = None
     checks = params.alignment_checks
     if ctx.task.resting and checks:  # one arm, one alignment pose (the piece on the table): a check costs
         checks = max(checks, ONTO_CHECKS)  # a fraction; as many as the set-down spot was chosen by
     for combo, clear in sets():
         if not all(reachable(arm, k) is not None for arm, k in zip(active, combo)):
             continue
-        fit = UNREACHABLE
+        fit, firm = UNREACHABLE, False
         if len(fits) < checks:
             fit = alignment(ctx, params, plan, hands(combo), poses)
+            firm = fit > UNREACHABLE and reached_if_turned(ctx, params, plan, hands(combo), poses)
             fits.append(fit)
-        if best is None or (fit, clear) > best[0]:
-            best = ((fit, clear), combo)
-        if best[0] == (CLEAR_WIDE, ROOMY) or len(fits) >= checks:
+        if best is None or (firm, fit, clear) > best[0]:
+            best = ((firm, fit, clear), combo)
+        if best[0] == (True, CLEAR_WIDE, ROOMY) or len(fits) >= checks:
             break  # nothing better to find: the best fit, or no checks left (later sets clear no better)
     found = None if best is None else dict(zip(active, best[1]))
     for arm in active:  # tried: the chosen candidate, and those reachable neither way
@@ -130,7 +136,7 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
     clears = {arm: any(room.of_pieces((arm, k), arm, g.X_WG, g.part) for k, (_, g) in enumerate(options[arm]))
               for arm in active}
     return GraspChoice({arm: (options[arm][k][1], *reachable(arm, k)) for arm, k in found.items()},
-                       best[0][0], clears)
+                       best[0][1], clears)
 
 
 def candidate_sets(counts: list[int]) -> list[tuple[int, ...]]:
@@ -159,6 +165,26 @@ def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: 
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
                          params.alignment_clearance_m, fingers_on_pieces(ctx, in_hand))
+
+
+def reached_if_turned(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: dict[str, np.ndarray],
+                      poses: dict[str, np.ndarray], turn_deg: float = ONTO_TURN_DEG) -> bool:
+    """Where the table holds a piece: whether the moving arm, its hand at `hands`, still reaches the pose
+    above the piece on the table (the one `align` goes to; IK only) with its piece turned `turn_deg` about
+    the fingers' line (the TCP's y axis) either way. True where no piece rests or a pose is unknown."""
+    if not ctx.task.resting:
+        return True
+    moving, parts = ctx.task.moving(ctx.arms), ctx.task.parts
+    if any(arm not in hands or parts.get(arm) not in poses for arm in moving):
+        return True
+    direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
+    for sign in (1.0, -1.0):
+        turn = np.eye(4)
+        turn[:3, :3] = rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(sign * turn_deg))
+        in_hand = {arm: turn @ inverse(hands[arm]) @ poses[parts[arm]] for arm in moving}
+        if goals_at(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand) is None:
+            return False
+    return True
 
 
 class Clearance:

@@ -32,7 +32,7 @@ from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
-from skills.align.reach import MEETS, goals_at
+from skills.align.reach import MEETS, UNREACHABLE, goals_at
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
@@ -70,6 +70,8 @@ class PickSkill(Skill):
         task = self.ctx.task
         if task.plan is None:
             obs = replace(obs, poses=self.piece_poses(obs))
+            if task.resting and not task.grasped and (why := self._rest_lost(obs.poses)):
+                self._give_up_rest(why)
             try:
                 plan = self.planner().plan(obs, self.ctx.arms, self.ctx.rng)
             except PlanningError as exc:
@@ -103,6 +105,26 @@ class PickSkill(Skill):
             raise PlanningError(f"no grasp candidate for {arm} on {task.parts[arm]!r}")
         return replace(onto, grasps={arm: candidates[0]}, candidates={arm: candidates}, source=self.planner().name)
 
+    def _give_up_rest(self, why: str) -> None:
+        """The piece the table holds becomes a piece to pick like the other (`why`: for the log)."""
+        self.ctx.log(f"pick: {why}; both arms pick again", "WARN")
+        self.ctx.task.resting, self.ctx.task.resting_direction = {}, None
+
+    def _rest_lost(self, poses: dict[str, np.ndarray]) -> str | None:
+        """Why the piece set down for the table to hold no longer serves (it toppled as it was let go, or
+        lies otherwise than it was put): the other piece's way onto it points down (it was set down seam-up,
+        so that the other comes from above); None while it serves or where it lies is not known."""
+        task = self.ctx.task
+        ((arm, part),) = task.resting.items()
+        if part not in poses:
+            return None
+        d = poses[part][:3, :3] @ task.resting_direction
+        way = d if arm == self.ctx.arms[0] else -d  # the first arm's piece at -d, the second's at +d
+        if way[2] >= 0.0:
+            return None
+        return (f"{part!r} on the table lies with its seam {np.degrees(np.arccos(np.clip(way[2], -1, 1))):.0f} deg "
+                "from facing up: the other piece's way onto it goes down")
+
     def _onto_resting(self, plan: AssemblyPlan, poses: dict[str, np.ndarray]) -> AssemblyPlan:
         """A plan for two held pieces made into one for bringing a piece onto the piece the table holds
         (skills/pick/rest.py): the alignment pose M is where that piece lies (its model frame), the
@@ -132,6 +154,7 @@ class PickSkill(Skill):
             before = yield from self._settled_observation(on_table)  # a held piece may be out of view
             self._forget_stale_plan(before, active)
             plan = self._plan(before)
+            active = [arm for arm in ctx.task.moving(ctx.arms) if arm not in grasped]  # a rest lost: both again
             plan = self._follow_moved_pieces(plan, before, active)
         except PlanningError as exc:
             return Result.fail(f"planning: {exc}")
@@ -141,6 +164,13 @@ class PickSkill(Skill):
                 ctx.log(f"pick: {choice}; planning again", "WARN")
                 ctx.task.forget_plan()
             return Result.fail(choice)
+        if ctx.task.resting and not grasped and p.alignment_checks and choice.fit == UNREACHABLE:
+            why = (f"no grasp of {', '.join(active)} reaches onto the piece on the table "
+                   f"({', '.join(ctx.task.resting.values())})")
+            self._give_up_rest(why)
+            ctx.task.rest_tries = max(ctx.task.rest_tries, p.max_rests)  # set down again, it would lie alike
+            ctx.task.forget_plan()
+            return Result.fail(why)
         if (turn := self._piece_to_turn(choice, plan, active)) is not None:
             return (yield from self._turn(choice, turn))
         if (rest := self._piece_to_rest(choice, plan, active)) is not None:

@@ -1,5 +1,6 @@
 """Which grasp set `pick` takes (skills/pick/grasp_choice.py): the order the alignment checks are spent
-in, and the choice among the checked sets (by fit, then by how much room the hands leave each other)."""
+in, and the choice among the checked sets (where a piece rests, by whether the arm still reaches onto it with
+its piece turned in the grip; by fit, then by how much room the hands leave each other)."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -101,6 +102,41 @@ def test_among_equal_fits_the_hands_with_room_to_spare_are_chosen(setup):
     chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), list(ARMS), plan, {}, poses)
     assert chosen.grasps["right"][0].X_WG[0, 3] == pytest.approx(0.12)
     assert chosen.clears_pieces == {"left": True, "right": True}
+
+
+def test_where_a_piece_rests_a_grasp_that_still_reaches_onto_it_with_its_piece_turned_goes_first(setup, monkeypatch):
+    """The table holds left's piece; right's first candidate fits best but reaches onto it only with its piece
+    as grasped, its second also with the piece turned ONTO_TURN_DEG either way about the fingers' line."""
+    task = setup.ctx.task
+    task.resting = {"left": "piece_0"}
+    task.moving = lambda arms: tuple(a for a in arms if a not in task.resting)
+    task.grasped = {}
+    setup.ctx.arms = ARMS
+    setup.plan.candidates["right"] = setup.plan.candidates["right"][:2]  # at x = 1.0 and 1.1
+    fits = {0: CLEAR_WIDE, 1: CLEAR}
+    monkeypatch.setattr(grasp_choice, "alignment",
+                        lambda ctx, params, plan, hands, poses: fits[_rank(GraspPose("", hands["right"], None))])
+    piece = np.eye(4)
+    piece[:3, 3] = [1.0, 0.0, 0.1]  # right's piece at its first grasp's TCP
+    turned = []
+
+    def goals_at(ctx, M, direction, gap, in_hand, seeds=None):
+        X_GP = in_hand["right"]
+        turned.append(X_GP)
+        first_grasp = np.linalg.norm(X_GP[:3, 3]) < 1e-9
+        return None if first_grasp else {"right": np.zeros(7)}
+
+    monkeypatch.setattr(grasp_choice, "goals_at", goals_at)
+    chosen = choose_grasps(setup.ctx, PickParams(alignment_checks=6), ["right"], setup.plan, {},
+                           {"piece_1": piece, "piece_0": np.eye(4)})
+    assert _rank(chosen.grasps["right"][0]) == 1 and chosen.fit == CLEAR
+    assert turned, "the turned pieces were checked"
+    half_turn = np.diag([-1.0, -1.0, 1.0])  # a flipped grasp's hand: turned half about its z axis
+    for X in turned:  # the piece turned by ONTO_TURN_DEG about the TCP's y axis (after the flip, if any)
+        R = min((X[:3, :3], X[:3, :3] @ half_turn), key=lambda R: -np.trace(R))
+        angle = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+        assert angle == pytest.approx(grasp_choice.ONTO_TURN_DEG, abs=1e-6)
+        assert np.allclose(R @ [0.0, 1.0, 0.0], [0.0, 1.0, 0.0])
 
 
 def _tilted_grasp(fingers_up_down: bool) -> np.ndarray:

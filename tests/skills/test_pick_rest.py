@@ -1,5 +1,6 @@
 """Setting a piece down for the table to hold (skills/pick/rest.py) and the targets that follow from it
-(skills/align/targets.py): the piece lands over the site as it lay, and the other piece comes the whole gap."""
+(skills/align/targets.py): the piece lands over the site as it lay, and the other piece comes the whole gap;
+a piece that no longer lies seam-up is given up."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -8,7 +9,11 @@ import numpy as np
 import pytest
 
 from skills.align.targets import direction_at, gripper_targets, piece_targets
+from skills.pick.params import PickParams
 from skills.pick.rest import SITE_SHIFTS_M, YAWS_DEG, rest_poses, rest_spots, rest_yaws
+from skills.pick.skill import PickSkill
+from skills.task_state import TaskState
+from tests.skills.fake_robot import FakeController, fake_context
 
 TABLE_Z = 0.0
 
@@ -141,3 +146,20 @@ def test_only_spots_where_both_arms_reach_are_kept_in_their_order(cell):
     chosen = (grasp, *reach_grasp(ctx, PickParams(), "left", grasp))
     spots = [(np.array([0.0, 1.3]), 0), (np.zeros(2), 90), (np.zeros(2), 0)]  # the first beyond both arms
     assert [yaw for _, yaw in reached_spots(ctx, PickParams(), plan, "left", chosen, poses, spots)] == [90, 0]
+
+
+@pytest.mark.parametrize("resting_arm", ["left", "right"])
+def test_a_piece_on_the_table_whose_seam_no_longer_faces_up_is_given_up_and_one_facing_up_kept(resting_arm):
+    """The table holds `resting_arm`'s piece, set down seam-up: the other piece comes onto it from above. Lying
+    as it was put it serves; toppled (turned 130 deg about x) the other's way onto it goes down, and `pick`
+    gives the rest up (skills/pick/skill.py, `_rest_lost`)."""
+    seam_up = np.array([0.0, 0.0, 1.0]) if resting_arm == "left" else np.array([0.0, 0.0, -1.0])  # d, object frame
+    task = TaskState(resting={resting_arm: "piece_0"}, resting_direction=seam_up)
+    skill = PickSkill(PickParams(), fake_context(FakeController(), task=task))
+    assert skill._rest_lost({"piece_0": np.eye(4)}) is None
+    assert skill._rest_lost({}) is None  # where it lies is not known
+    toppled = np.eye(4)
+    a = np.radians(130.0)
+    toppled[1:3, 1:3] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    why = skill._rest_lost({"piece_0": toppled})
+    assert why is not None and "130 deg from facing up" in why
