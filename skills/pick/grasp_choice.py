@@ -27,8 +27,8 @@ _NOTHING_HELD = np.zeros((0, 3))
 # chosen by them (skills/pick/rest.py), and the grasp afterwards among at least as many.
 ONTO_CHECKS = 8
 # ... and whether the arm still reaches onto it with its piece turned this far about the fingers' line either
-# way: `align` has that one pose only, and a piece turns in a friction grasp on the lift (4-13 deg on the
-# heuristic's seeds 1, 9 and 24, each then put back: a grasp at the edge of the arm's reach).
+# way: `align` has that one pose only, and a piece turns in a friction grasp on the lift (7-37 deg measured on
+# the heuristic's set-downs of seeds 1 and 24), so a grasp that reaches it only as planned is put back.
 ONTO_TURN_DEG = 10.0
 
 # How a set's hands clear each other and the other pieces once assembled (`choose_grasps`): with room to
