@@ -47,7 +47,8 @@ def approach(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
         if any(q is not None for q in vias.values()) else []
     for arm in (arm for arm, q in vias.items() if q is not None):
         ctx.log(f"pick: {arm} goes by a via point above the hover pose (the way there passes a piece)")
-    legs += [({arm: c[via] for arm, c in chosen.items()}, name) for via, name in ((3, "hover"), (1, "pre-grasp"))]
+    legs += [({arm: c[3] for arm, c in chosen.items()}, "hover"),
+             ({arm: c[1] for arm, c in chosen.items()}, "pre-grasp")]
     yield from move_grippers(ctx, {arm: (widths[arm], None) for arm in arms})
     for goals, name in legs:
         why = yield from move_until(ctx, goals, p.speed, [blocked(ctx, arms)])

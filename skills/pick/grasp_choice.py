@@ -110,8 +110,9 @@ def choose_grasps(ctx: SkillContext, params: PickParams, active: list[str], plan
             continue
         fit, firm = UNREACHABLE, False
         if len(fits) < checks:
-            fit = alignment(ctx, params, plan, hands(combo), poses)
-            firm = fit > UNREACHABLE and reached_if_turned(ctx, params, plan, hands(combo), poses)
+            at = hands(combo)
+            fit = alignment(ctx, params, plan, at, poses)
+            firm = fit > UNREACHABLE and reached_if_turned(ctx, params, plan, at, poses)
             fits.append(fit)
         if best is None or (firm, fit, clear) > best[0]:
             best = ((firm, fit, clear), combo)
@@ -151,17 +152,25 @@ def candidate_sets(counts: list[int]) -> list[tuple[int, ...]]:
     return [tuple(int(k) for k in combos[i]) for i in order]
 
 
+def held_from_table(ctx: SkillContext, hands: dict[str, np.ndarray], poses: dict[str, np.ndarray]
+                    ) -> dict[str, np.ndarray] | None:
+    """arm -> X_G_P for each moving arm: its piece, lying at `poses`, held by its hand at `hands` (arm -> TCP
+    pose); None where a hand or a piece's pose (the one on the table included) is unknown."""
+    parts = ctx.task.parts
+    moving = ctx.task.moving(ctx.arms)
+    if any(arm not in hands or parts.get(arm) not in poses for arm in moving) or \
+            any(part not in poses for part in ctx.task.resting.values()):
+        return None
+    return {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in moving}
+
+
 def alignment(ctx: SkillContext, params: PickParams, plan: AssemblyPlan, hands: dict[str, np.ndarray],
               poses: dict[str, np.ndarray]) -> int:
     """How well, with the hands at `hands` (arm -> TCP pose: planned grasps, held hands) on the pieces at
     `poses`, both arms reach an alignment pose and the assembled pose (`alignment_fit`; the best fit,
     CLEAR_WIDE, where a pose is unknown: every set counts as clearing)."""
-    parts = ctx.task.parts
-    moving = ctx.task.moving(ctx.arms)
-    if any(arm not in hands or parts.get(arm) not in poses for arm in moving) or \
-            any(part not in poses for part in ctx.task.resting.values()):
+    if (in_hand := held_from_table(ctx, hands, poses)) is None:
         return CLEAR_WIDE
-    in_hand = {arm: inverse(hands[arm]) @ poses[parts[arm]] for arm in moving}
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     return alignment_fit(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand,
                          params.alignment_clearance_m, fingers_on_pieces(ctx, in_hand))
@@ -172,17 +181,14 @@ def reached_if_turned(ctx: SkillContext, params: PickParams, plan: AssemblyPlan,
     """Where the table holds a piece: whether the moving arm, its hand at `hands`, still reaches the pose
     above the piece on the table (the one `align` goes to; IK only) with its piece turned `turn_deg` about
     the fingers' line (the TCP's y axis) either way. True where no piece rests or a pose is unknown."""
-    if not ctx.task.resting:
-        return True
-    moving, parts = ctx.task.moving(ctx.arms), ctx.task.parts
-    if any(arm not in hands or parts.get(arm) not in poses for arm in moving):
+    if not ctx.task.resting or (in_hand := held_from_table(ctx, hands, poses)) is None:
         return True
     direction = plan.disassembly_dir / np.linalg.norm(plan.disassembly_dir)
     for sign in (1.0, -1.0):
         turn = np.eye(4)
         turn[:3, :3] = rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(sign * turn_deg))
-        in_hand = {arm: turn @ inverse(hands[arm]) @ poses[parts[arm]] for arm in moving}
-        if goals_at(ctx, plan.alignment, direction, params.alignment_gap_m, in_hand) is None:
+        turned = {arm: turn @ X_GP for arm, X_GP in in_hand.items()}
+        if goals_at(ctx, plan.alignment, direction, params.alignment_gap_m, turned) is None:
             return False
     return True
 

@@ -33,6 +33,7 @@ from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
 from skills.align.reach import MEETS, UNREACHABLE, goals_at
+from skills.align.targets import piece_targets
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
 from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
@@ -118,8 +119,10 @@ class PickSkill(Skill):
         ((arm, part),) = task.resting.items()
         if part not in poses:
             return None
-        d = poses[part][:3, :3] @ task.resting_direction
-        way = d if arm == self.ctx.arms[0] else -d  # the first arm's piece at -d, the second's at +d
+        M = poses[part]
+        (other,) = task.moving(self.ctx.arms)
+        way = unit(piece_targets(M, M[:3, :3] @ task.resting_direction, 1.0, self.ctx.arms, task.resting)[other][:3, 3]
+                   - M[:3, 3])  # from the piece on the table to where the other piece is aligned above it
         if way[2] >= 0.0:
             return None
         return (f"{part!r} on the table lies with its seam {np.degrees(np.arccos(np.clip(way[2], -1, 1))):.0f} deg "
