@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -189,15 +190,19 @@ class FrankaBackend(Backend):
         return "\n".join(text.splitlines()[-lines:])
 
     def _stop_twin(self) -> None:
+        """Stop the twin; its folder (spec and log) is removed when it exited cleanly, kept otherwise."""
         child, self._child = self._child, None
-        if child is None or child.poll() is not None:
+        if child is None:
             return
-        child.send_signal(signal.SIGTERM)
-        try:
-            child.wait(_STOP_GRACE_S)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            child.wait()
+        if child.poll() is None:
+            child.send_signal(signal.SIGTERM)
+            try:
+                child.wait(_STOP_GRACE_S)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+        if child.returncode == 0 and self._child_dir is not None:
+            shutil.rmtree(self._child_dir, ignore_errors=True)
 
     # -- reads -----------------------------------------------------------------------------------------
     def _report(self, arm: str) -> ArmReport:

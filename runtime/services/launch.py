@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -109,7 +110,8 @@ def connect_services(config_path: Path, services: ServicesConfig, *, recording_i
     if services.launch == "inprocess":
         raise ValueError("services.launch is 'inprocess': the policy runs in the runtime, no services to connect")
     keys = Keys(services.prefix)
-    run_dir = Path(tempfile.mkdtemp(prefix="biassemble-services-")) if run_dir is None else run_dir
+    own_dir = run_dir is None  # a folder of our own for the logs: removed when every child exited cleanly
+    run_dir = Path(tempfile.mkdtemp(prefix="biassemble-services-")) if own_dir else run_dir
     run_dir.mkdir(parents=True, exist_ok=True)
     children: dict[str, subprocess.Popen] = {}
     with zenoh.open(client_config(services.endpoints(names))) as session:
@@ -132,4 +134,6 @@ def connect_services(config_path: Path, services: ServicesConfig, *, recording_i
                                     timeout_s=services.request_timeout_s, children=children)
         finally:
             monitor.close()
-            stop_children(children)
+            codes = stop_children(children)
+            if own_dir and not any(codes.values()):
+                shutil.rmtree(run_dir, ignore_errors=True)

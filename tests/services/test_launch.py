@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import signal
+import tempfile
 import time
 from pathlib import Path
 
@@ -58,8 +59,9 @@ def test_auto_launch_serves_loses_and_recovers_a_service(services_yaml, children
     assert "affordance service ready" in (tmp_path / "run" / "affordance.log").read_text()
 
 
-def test_external_with_nothing_running_fails_fast_naming_the_services(services_yaml):
+def test_external_with_nothing_running_fails_fast_naming_the_services(services_yaml, tmp_path, monkeypatch):
     config_path, config = services_yaml
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where connect_services makes its own log folder
     started = time.monotonic()
     with pytest.raises(ServiceStartError) as info:
         with connect_services(config_path, _external(config)):
@@ -69,6 +71,7 @@ def test_external_with_nothing_running_fails_fast_naming_the_services(services_y
     assert f"perception service at {config.perception.endpoint}" in message
     assert f"affordance service at {config.affordance.endpoint}" in message
     assert "runtime serve perception" in message
+    assert not list(tmp_path.glob("biassemble-services-*"))  # no child failed: its own folder is gone
 
 
 def test_external_connects_to_running_services_and_names_the_missing_one(services_yaml, children, flat_frame):

@@ -1,5 +1,6 @@
 """What happens when a process dies: a killed bridge ends the episode with a verdict naming the arm and
-both arms halted; a killed runtime makes the bridge hold its arm. Real processes, real Zenoh."""
+both arms halted, and its log is kept; a killed runtime makes the bridge hold its arm; a twin that exits
+cleanly leaves nothing behind. Real processes, real Zenoh."""
 from __future__ import annotations
 
 import json
@@ -7,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -14,6 +16,7 @@ import numpy as np
 import psutil
 import zenoh
 
+from hw.franka.backend import FrankaBackend
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import ArmReport
 from hw.franka.spec import BridgeSpec
@@ -37,7 +40,8 @@ def _twin_child() -> psutil.Process | None:
     return None
 
 
-def test_a_killed_bridge_ends_the_episode_naming_the_arm_and_libfranka_stays_out(tmp_path):
+def test_a_killed_bridge_ends_the_episode_naming_the_arm_and_libfranka_stays_out(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the backend makes the twin's folder
     cfg = franka_config(launch="twin", task=MOVES, recording={"enabled": False})
     run_dir = tmp_path / "run"
     run_dir.mkdir()
@@ -65,6 +69,16 @@ def test_a_killed_bridge_ends_the_episode_naming_the_arm_and_libfranka_stays_out
     assert ended - killed[0] < 3.0
     assert "franky" not in sys.modules and "panda_py" not in sys.modules
     assert _twin_child() is None, "the twin outlived the episode"
+    assert sorted(p.name for p in tmp_path.glob("biassemble-twin-*/*")) == ["spec.json", "twin.log"]  # kept
+
+
+def test_a_twin_that_exits_cleanly_leaves_no_folder_behind(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    robot = FrankaBackend(BridgeSpec.of(franka_config(launch="twin")))
+    robot.start()
+    assert [p.name for p in tmp_path.glob("biassemble-twin-*/*")]
+    robot.close()
+    assert not list(tmp_path.glob("biassemble-twin-*")) and _twin_child() is None
 
 
 def test_a_killed_runtime_makes_the_bridge_hold(twin, tmp_path):
