@@ -10,10 +10,8 @@ lives; without it they hold their arms. `time()` is the first arm's robot clock,
 `backend.franka.launch: twin` starts the sim twin (hw/franka/twin.py) as a child process first."""
 from __future__ import annotations
 
-import ctypes
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -26,6 +24,7 @@ import numpy as np
 import zenoh
 
 from hw.backend import ArmFault, ArmLost, Backend
+from hw.child_process import dies_with_parent, stop_children
 from hw.franka.cameras import CameraSource, TwinCamera
 from hw.franka.keys import BridgeKeys
 from hw.franka.messages import ArmReport, GripperRequest, Setpoint
@@ -36,7 +35,6 @@ from transport.rpc import Client
 from transport.zenoh_config import client_config, control_publisher
 
 SILENT_S = 1.0  # a bridge that published no state for this long is lost (a camera render takes ~0.1 s)
-_STOP_GRACE_S = 5.0
 _PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -180,7 +178,7 @@ class FrankaBackend(Backend):
         with open(self._child_dir / "twin.log", "wb") as log:
             self._child = subprocess.Popen(
                 [sys.executable, "-m", "hw.franka.serve", str(spec_path)], stdout=log, stderr=subprocess.STDOUT,
-                env=env, cwd=Path.cwd(), preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                env=env, cwd=Path.cwd(), preexec_fn=dies_with_parent())
 
     def _twin_log(self, lines: int = 15) -> str:
         try:
@@ -194,14 +192,7 @@ class FrankaBackend(Backend):
         child, self._child = self._child, None
         if child is None:
             return
-        if child.poll() is None:
-            child.send_signal(signal.SIGTERM)
-            try:
-                child.wait(_STOP_GRACE_S)
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait()
-        if child.returncode == 0 and self._child_dir is not None:
+        if stop_children({"twin": child}) == {"twin": 0} and self._child_dir is not None:
             shutil.rmtree(self._child_dir, ignore_errors=True)
 
     # -- reads -----------------------------------------------------------------------------------------
@@ -292,7 +283,3 @@ class FrankaBackend(Backend):
         return source.frame()
 
 
-def _die_with_parent() -> None:
-    """In the twin: get SIGTERM when the runtime dies, even by SIGKILL (Linux prctl)."""
-    libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG

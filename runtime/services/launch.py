@@ -3,10 +3,8 @@ processes, `launch: external` finds running ones. Either way the runtime gets on
 and a liveliness monitor, all closed at the end."""
 from __future__ import annotations
 
-import ctypes
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -18,6 +16,7 @@ from pathlib import Path
 
 import zenoh
 
+from hw.child_process import dies_with_parent, stop_children
 from runtime.services.config import SERVICE_NAMES, ServicesConfig
 from transport.keys import Keys
 from transport.liveliness import ServiceMonitor
@@ -25,7 +24,6 @@ from transport.rpc import Client
 from transport.zenoh_config import client_config
 
 _PROJECT_ROOT = Path(__file__).resolve().parents[2]
-_STOP_GRACE_S = 5.0
 
 
 class ServiceStartError(RuntimeError):
@@ -42,12 +40,6 @@ class ServiceConnection:
     children: dict[str, subprocess.Popen] = field(default_factory=dict)
 
 
-def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the runtime dies, even by SIGKILL (Linux prctl)."""
-    libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
 def _spawn(service: str, config_path: Path, recording_id: str | None, run_dir: Path) -> subprocess.Popen:
     command = [sys.executable, "-m", "runtime.services.serve", service, str(config_path)]
     if recording_id is not None:
@@ -57,7 +49,7 @@ def _spawn(service: str, config_path: Path, recording_id: str | None, run_dir: P
     log = open(run_dir / f"{service}.log", "wb")  # noqa: SIM115 - the child owns it from here
     try:
         return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=_PROJECT_ROOT,
-                                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                                preexec_fn=dies_with_parent())
     finally:
         log.close()
 
@@ -81,22 +73,6 @@ def _wait_started(service: str, child: subprocess.Popen, monitor: ServiceMonitor
             raise ServiceStartError(f"{service} service started but showed no liveliness token within "
                                     f"{timeout:g} s (services.liveliness.startup_timeout_s); log:\n"
                                     f"{_log_tail(run_dir, service)}")
-
-
-def stop_children(children: dict[str, subprocess.Popen]) -> dict[str, int]:
-    """SIGTERM every child, SIGKILL those still running after the grace period; their exit codes."""
-    for child in children.values():
-        if child.poll() is None:
-            child.send_signal(signal.SIGTERM)
-    deadline = time.monotonic() + _STOP_GRACE_S
-    codes = {}
-    for name, child in children.items():
-        try:
-            codes[name] = child.wait(max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            child.kill()
-            codes[name] = child.wait()
-    return codes
 
 
 @contextmanager
