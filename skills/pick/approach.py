@@ -19,7 +19,8 @@ from skills.arm_clearance import arm_touches, chain_segments
 from skills.context import SkillContext
 from skills.geometry import translated
 from skills.hand import pregrasp_width
-from skills.motion import blocked, move_grippers, move_until, move_until_blocked, solve_ik_within_limits
+from skills.motion import (blocked, move_grippers, move_straight_until_blocked, move_until, move_until_blocked,
+                           solve_ik_within_limits)
 from skills.pick.grasp_choice import Choice
 from skills.pick.params import PickParams
 
@@ -55,7 +56,7 @@ def approach(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
         if why:
             yield from move_until_blocked(ctx, start, p.speed)
             return f"on the way to the {name} pose: {why}"
-    if not (yield from move_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
+    if not (yield from move_straight_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
         ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
     return ""
 
