@@ -1,6 +1,7 @@
 """The way to a grasp, shared by `pick` and its turn seam-down (skills/pick/turn.py): open the fingers as
 wide as each grasp needs, go to the hover and the pre-grasp poses (backing off to the start pose when held
-back on the way: a hand on a piece), then approach the grasp poses slowly.
+back on the way: a hand on a piece), then approach the grasp poses slowly, on a straight line
+(skills/motion.move_straight_until_blocked).
 
 The way to the hover pose is a joint-space motion between two IK solutions, and it can sweep the arm
 through the pieces it is about to pick (oracle seed 8: from the start pose the hand dipped 36 cm, knocked
