@@ -77,12 +77,6 @@ def pregrasp_width(points_G: np.ndarray) -> float:
     return float(pregrasp_widths(PointSets.one(points_G))[0])
 
 
-def release_width(width_m: float) -> float:
-    """How far to open to let go of a piece held at `width_m` (m): the margin of a pre-grasp wider, which
-    frees the pads for backing out along the approach; a full opening costs the fingers ~1 s."""
-    return float(min(panda.GRIPPER_WIDTH_MAX, width_m + OPENING_MARGIN_M))
-
-
 def pad_contacts(sets_G: PointSets, tolerance: float = PAD_TOLERANCE_M) -> np.ndarray:
     """(count, 2, len(PAD_POINTS_XZ)) bool: per set of points, per finger (the +y one, the -y one),
     which pad points press material (`pad_support`)."""

@@ -11,7 +11,6 @@ from hw.panda import limits as panda
 from perception.observation import Observation
 from skills.context import SkillContext
 from skills.geometry import inverse, pose_error, translated
-from skills.hand import release_width
 from skills.motion import (close_grippers, move_grippers, move_straight_until_blocked, move_until_blocked,
                            solve_ik_within_limits)
 from skills.pick.approach import approach
@@ -75,18 +74,13 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
         yield from move_straight_until_blocked(ctx, {arm: q_place}, p.approach_speed, accel=p.lift_accel)
         if held is not None:
             yield from _corrected(ctx, p, arm, k, poses, held, inverse(X_now) @ X_WP_now, q_place)
-    yield from let_go(ctx, arm)
+    yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
     back = translated(ctx.tcp_pose(arm), -p.pregrasp_m * ctx.tcp_pose(arm)[:3, 2])
     q_back = solve_ik_within_limits(ctx, arm, back, ctx.state(arm).q)
     if q_back is not None:
         yield from move_straight_until_blocked(ctx, {arm: q_back}, p.approach_speed)
     yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
     return outcome, goal is not None
-
-
-def let_go(ctx: SkillContext, arm: str) -> Generator[None, None, None]:
-    """Open the fingers as far as letting go of the piece between them needs (`release_width`)."""
-    yield from move_grippers(ctx, {arm: (release_width(ctx.state(arm).gripper_width), None)})
 
 
 def _corrected(ctx: SkillContext, p: PickParams, arm: str, k: int, poses: SetDownPoses, held: HeldPose,

@@ -36,7 +36,7 @@ from skills.align.reach import MEETS, UNREACHABLE, goals_at
 from skills.align.targets import piece_targets
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
-from skills.motion import (close_grippers, move_straight_until_blocked, move_until_blocked,
+from skills.motion import (close_grippers, move_grippers, move_straight_until_blocked, move_until_blocked,
                            solve_ik_within_limits)
 from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach
@@ -44,7 +44,7 @@ from skills.pick.draw import log_grasps
 from skills.pick.grasp_choice import GraspChoice, choose_grasps
 from skills.pick.params import FittedPickParams, PickParams
 from skills.pick.rest import Spot, reached_spots, rest_poses, rest_spots
-from skills.pick.set_down import HeldPose, let_go, set_down
+from skills.pick.set_down import HeldPose, set_down
 from skills.pick.turn import placements, seam_direction, seam_off_down_deg, turn_seam_down
 from skills.piece_poses import register_held, register_on_table
 from skills.policies.hand_fit import HandFitted
@@ -266,7 +266,7 @@ class PickSkill(Skill):
         ctx, p = self.ctx, self.params
         _, q_pre, q_grasp, _ = chosen
         yield from move_straight_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
-        yield from let_go(ctx, arm)
+        yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
         yield from move_straight_until_blocked(ctx, {arm: q_pre}, p.approach_speed)
 
     def _holding(self) -> str:

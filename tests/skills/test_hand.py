@@ -134,10 +134,3 @@ def test_a_hand_is_on_its_side_of_a_plane_only_with_all_of_it_there():
     assert on_own_side(top_down, np.array([1.0, 0.0, 0.0]), 0.0, 0.005)  # 10 cm past the plane, 4.5 cm half-wide
     assert not on_own_side(top_down, np.array([1.0, 0.0, 0.0]), 0.07, 0.005)  # the wrist's side reaches across
     assert not on_own_side(top_down, np.array([0.0, 0.0, -1.0]), -0.05 - WRIST_END + 0.01, 0.0)  # along z: the wrist
-
-
-def test_letting_go_opens_a_margin_wider_than_the_piece_and_never_past_the_hand():
-    from hw.panda.limits import GRIPPER_WIDTH_MAX
-    from skills.hand import OPENING_MARGIN_M, release_width
-    assert np.isclose(release_width(0.03), 0.03 + OPENING_MARGIN_M)
-    assert release_width(GRIPPER_WIDTH_MAX - 0.005) == GRIPPER_WIDTH_MAX
