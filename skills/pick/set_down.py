@@ -11,8 +11,7 @@ from hw.panda import limits as panda
 from perception.observation import Observation
 from skills.context import SkillContext
 from skills.geometry import inverse, pose_error, translated
-from skills.motion import (close_grippers, move_grippers, move_straight_until_blocked, move_until_blocked,
-                           solve_ik_within_limits)
+from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.pick.approach import approach
 from skills.pick.grasp_choice import Choice, into_table
 from skills.pick.params import PickParams
@@ -45,13 +44,13 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
     yield from close_grippers(ctx, {arm: p.grasp_force_n})
     if (why := gap_problem(arm, "closing")) is not None:
         ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
-        yield from move_straight_until_blocked(ctx, {arm: q_pre}, p.speed)
+        yield from move_until_blocked(ctx, {arm: q_pre}, p.speed)
         yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
         return why, False
     lifted = translated(X_hand, np.array([0.0, 0.0, p.turn_lift_m]))
     q_lift = solve_ik_within_limits(ctx, arm, lifted, q_grasp)
     if q_lift is not None:
-        yield from move_straight_until_blocked(ctx, {arm: q_lift}, p.lift_speed, accel=p.lift_accel)
+        yield from move_until_blocked(ctx, {arm: q_lift}, p.lift_speed, accel=p.lift_accel)
     seed = q_lift if q_lift is not None else q_grasp
     if held is not None:
         yield from ctx.wait(p.settle_s)  # the piece stops swinging in the grip
@@ -66,19 +65,19 @@ def set_down(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
             goal = (k, what, q_above, q_place)
             break
     if goal is None:
-        yield from move_straight_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
+        yield from move_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
         outcome = f"no set-down pose for {grasp.part!r} that {arm} reaches; put back"
     else:
         k, outcome, q_above, q_place = goal
         yield from move_until_blocked(ctx, {arm: q_above}, p.lift_speed, accel=p.lift_accel)
-        yield from move_straight_until_blocked(ctx, {arm: q_place}, p.approach_speed, accel=p.lift_accel)
+        yield from move_until_blocked(ctx, {arm: q_place}, p.approach_speed, accel=p.lift_accel)
         if held is not None:
             yield from _corrected(ctx, p, arm, k, poses, held, inverse(X_now) @ X_WP_now, q_place)
     yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
     back = translated(ctx.tcp_pose(arm), -p.pregrasp_m * ctx.tcp_pose(arm)[:3, 2])
     q_back = solve_ik_within_limits(ctx, arm, back, ctx.state(arm).q)
     if q_back is not None:
-        yield from move_straight_until_blocked(ctx, {arm: q_back}, p.approach_speed)
+        yield from move_until_blocked(ctx, {arm: q_back}, p.approach_speed)
     yield from move_until_blocked(ctx, {arm: q_start}, p.speed)
     return outcome, goal is not None
 

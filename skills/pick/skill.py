@@ -36,8 +36,7 @@ from skills.align.reach import MEETS, UNREACHABLE, goals_at
 from skills.align.targets import piece_targets
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
-from skills.motion import (close_grippers, move_grippers, move_straight_until_blocked, move_until_blocked,
-                           solve_ik_within_limits)
+from skills.motion import close_grippers, move_grippers, move_until_blocked, solve_ik_within_limits
 from skills.observation import displacement, observe_parts
 from skills.pick.approach import approach
 from skills.pick.draw import log_grasps
@@ -214,7 +213,7 @@ class PickSkill(Skill):
                 ctx.set_gripper(arm, panda.GRIPPER_WIDTH_MAX)
                 goals[arm] = chosen[arm][1]  # back to the pre-grasp, open
         yield from ctx.wait(0.2)
-        yield from move_straight_until_blocked(ctx, goals, p.lift_speed, accel=p.lift_accel)
+        yield from move_until_blocked(ctx, goals, p.lift_speed, accel=p.lift_accel)
         for arm in active:
             if failures[arm] is None:
                 failures[arm] = self._gap_problem(arm, "lifting")
@@ -265,9 +264,9 @@ class PickSkill(Skill):
         and back off to the pre-grasp."""
         ctx, p = self.ctx, self.params
         _, q_pre, q_grasp, _ = chosen
-        yield from move_straight_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
+        yield from move_until_blocked(ctx, {arm: q_grasp}, p.lift_speed, accel=p.lift_accel)
         yield from move_grippers(ctx, {arm: (panda.GRIPPER_WIDTH_MAX, None)})
-        yield from move_straight_until_blocked(ctx, {arm: q_pre}, p.approach_speed)
+        yield from move_until_blocked(ctx, {arm: q_pre}, p.approach_speed)
 
     def _holding(self) -> str:
         task = self.ctx.task
