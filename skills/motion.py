@@ -15,13 +15,10 @@ import numpy as np
 
 from skills.until import Until
 from skills.context import SkillContext, Wait
-from skills.geometry import interpolated
 from skills.ports import IkTolerance
 
 PRECISE_IK = IkTolerance(1e-4, np.radians(0.2))  # for the cap's sub-millimetre insertion
 COMPLIANT_SPEED = 0.5  # velocity fraction of the goal that holds an arm where it is
-STRAIGHT_TOL_M = 0.005  # a straight move's joint-space path keeps the TCP this close to the line
-SAME_BRANCH_RAD = 0.05  # IK solutions for one pose this close (every joint) lie on one branch
 
 
 def solve_ik_within_limits(ctx: SkillContext, arm: str, X: np.ndarray, seed: np.ndarray | None = None,
@@ -33,66 +30,6 @@ def solve_ik_within_limits(ctx: SkillContext, arm: str, X: np.ndarray, seed: np.
     if q is None or np.any(q < limits.q_min()) or np.any(q > limits.q_max()):
         return None
     return q
-
-
-def off_line_m(ctx: SkillContext, arm: str, q0: np.ndarray, q1: np.ndarray, samples: int = 9) -> float:
-    """How far the TCP strays from the straight segment between its ends on the joint-space move q0 -> q1."""
-    points = np.array([ctx.kinematics.tcp_pose(arm, q0 + s * (q1 - q0))[:3, 3] for s in np.linspace(0, 1, samples)])
-    along = points[-1] - points[0]
-    rel = points - points[0]
-    if (length := float(np.linalg.norm(along))) < 1e-9:
-        return float(np.max(np.linalg.norm(rel, axis=1)))
-    u = along / length
-    return float(np.max(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)))
-
-
-def straight_waypoints(ctx: SkillContext, arm: str, q_from: np.ndarray, q_to: np.ndarray, steps: int = 5
-                       ) -> list[np.ndarray]:
-    """Joint waypoints that move the TCP on the straight line from its pose at `q_from` to its pose at `q_to`
-    (an approach, a lift, a back-off), ending at `q_to`: [q_to] where the joint-space move keeps the TCP
-    within `STRAIGHT_TOL_M` of the line; else IK walked along the line in `steps` steps, each seeded by the
-    last (near a joint limit the way along the line turns other joints by up to a radian, and the joint-space
-    move swung a 10 cm approach 5 cm sideways on oracle seed 2). [q_to] too where the walk finds no IK or
-    ends on another branch than `q_to` (`SAME_BRANCH_RAD`)."""
-    if off_line_m(ctx, arm, q_from, q_to) <= STRAIGHT_TOL_M:
-        return [q_to]
-    X_from, X_to = ctx.kinematics.tcp_pose(arm, q_from), ctx.kinematics.tcp_pose(arm, q_to)
-    walked, q = [], q_from
-    for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
-        if (q := solve_ik_within_limits(ctx, arm, interpolated(X_from, X_to, s), q)) is None:
-            return [q_to]
-        walked.append(q)
-    if float(np.max(np.abs(walked[-1] - q_to))) > SAME_BRANCH_RAD:
-        return [q_to]
-    return walked[:-1] + [q_to]
-
-
-def move_straight_until_blocked(ctx: SkillContext, goals: dict[str, np.ndarray], speed: float,
-                                accel: float | None = None) -> Wait:
-    """`move_until_blocked` to the joint goals, each arm's TCP on a straight line: through its
-    `straight_waypoints` without stopping at them (the goal moves on to the next waypoint once the arm is
-    within half a leg of the current one). True on arrival at the goals, False if they are out of range or
-    the arms are `blocked` on the way."""
-    paths = {arm: straight_waypoints(ctx, arm, ctx.state(arm).q, q) for arm, q in goals.items()}
-    if all(len(path) == 1 for path in paths.values()):
-        return (yield from move_until_blocked(ctx, goals, speed, accel=accel))
-    at = {arm: 0 for arm in paths}
-    previous = {arm: ctx.state(arm).q for arm in paths}  # each arm's last waypoint passed (at first its start)
-    if not all([ctx.set_goal(arm, path[0], speed, accel) for arm, path in paths.items()]):
-        return False
-    held_back = blocked(ctx, list(paths))
-    t0 = ctx.time()
-    while not all(at[arm] == len(path) - 1 and ctx.arrived(arm) for arm, path in paths.items()):
-        for arm, path in paths.items():
-            k = at[arm]
-            leg = float(np.max(np.abs(path[k] - previous[arm])))
-            if k + 1 < len(path) and np.max(np.abs(ctx.state(arm).q - path[k])) < max(leg / 2, 2e-3):
-                at[arm], previous[arm] = k + 1, path[k]
-                ctx.set_goal(arm, path[k + 1], speed, accel)
-        if held_back.condition(ctx.time() - t0):
-            return False
-        yield
-    return True
 
 
 def goals_for(ctx: SkillContext, targets: dict[str, np.ndarray],

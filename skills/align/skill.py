@@ -291,8 +291,6 @@ class AlignSkill(Skill):
                     ctx.log("align: no corrected alignment pose has an IK solution; keeping this one", "WARN")
                     break
                 M, roll, goals = found.M, found.roll, found.goals
-                for via in found.path[:-1]:  # another pose: by its standoff, as the carry went
-                    yield from move_until_blocked(ctx, via, p.correction_speed, accel=p.carry_accel)
             yield from move_until_blocked(ctx, goals, p.correction_speed, accel=p.carry_accel)
             yield from ctx.wait(p.settle_s)
             if self._dropped():

@@ -1,7 +1,6 @@
 """The way to a grasp, shared by `pick` and its turn seam-down (skills/pick/turn.py): open the fingers as
 wide as each grasp needs, go to the hover and the pre-grasp poses (backing off to the start pose when held
-back on the way: a hand on a piece), then approach the grasp poses slowly, on a straight line
-(skills/motion.move_straight_until_blocked).
+back on the way: a hand on a piece), then approach the grasp poses slowly.
 
 The way to the hover pose is a joint-space motion between two IK solutions, and it can sweep the arm
 through the pieces it is about to pick (oracle seed 8: from the start pose the hand dipped 36 cm, knocked
@@ -20,8 +19,7 @@ from skills.arm_clearance import arm_touches, chain_segments
 from skills.context import SkillContext
 from skills.geometry import translated
 from skills.hand import pregrasp_width
-from skills.motion import (blocked, move_grippers, move_straight_until_blocked, move_until, move_until_blocked,
-                           solve_ik_within_limits)
+from skills.motion import blocked, move_grippers, move_until, move_until_blocked, solve_ik_within_limits
 from skills.pick.grasp_choice import Choice
 from skills.pick.params import PickParams
 
@@ -57,7 +55,7 @@ def approach(ctx: SkillContext, p: PickParams, chosen: Choice, seen: Observation
         if why:
             yield from move_until_blocked(ctx, start, p.speed)
             return f"on the way to the {name} pose: {why}"
-    if not (yield from move_straight_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
+    if not (yield from move_until_blocked(ctx, {arm: c[2] for arm, c in chosen.items()}, p.approach_speed)):
         ctx.log("pick: the approach was blocked before the grasp pose; closing there", "WARN")
     return ""
 

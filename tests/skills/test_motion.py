@@ -1,15 +1,12 @@
 """The motion primitives on a fake controller: joint moves arrive, a guarded move ends with its
 reaction's reason, a blocked arm ends `move_until_blocked`, a stream ends on its reaction and then holds
-the arms where they are, the grippers close with their own forces, a straight move stays on its line."""
+the arms where they are, the grippers close with their own forces."""
 from __future__ import annotations
 
 import numpy as np
 
-import skills.motion as motion
-from skills.geometry import translated
-from skills.motion import (COMPLIANT_SPEED, STRAIGHT_TOL_M, Reaction, close_grippers, goals_for, move_joints,
-                           move_straight_until_blocked, move_until, move_until_blocked, off_line_m,
-                           solve_ik_within_limits, straight_waypoints, stream_tcp)
+from skills.motion import (COMPLIANT_SPEED, Reaction, close_grippers, goals_for, move_joints, move_until,
+                           move_until_blocked, solve_ik_within_limits, stream_tcp)
 from tests.skills.fake_robot import FakeController, drive, fake_context
 
 GOAL = np.full(7, 0.5)
@@ -101,44 +98,3 @@ def test_goals_for_every_arm_or_none_without_solving_the_arms_after_one_that_has
     assert set(goals) == {"left", "right"} and asked == ["left", "right"]
     asked.clear()
     assert goals_for(ctx, {"left": far, "right": near}) is None and asked == ["left"]
-
-
-def _off_the_line_m(cell, arm: str, X_from: np.ndarray, X_to: np.ndarray, q: np.ndarray) -> float:
-    p0, u = X_from[:3, 3], (X_to[:3, 3] - X_from[:3, 3]) / np.linalg.norm(X_to[:3, 3] - X_from[:3, 3])
-    r = cell.kinematics.tcp_pose(arm, q)[:3, 3] - p0
-    return float(np.linalg.norm(r - (r @ u) * u))
-
-
-def test_a_straight_move_near_a_joint_limit_goes_by_waypoints_on_the_line(cell):
-    """Oracle seed 2's approach: at the pre-grasp the elbow was at its limit, and the IK 10 cm further along
-    the approach turned five joints by up to 1.2 rad; the joint-space move swung the hand 5 cm sideways."""
-    q_pre = np.array([-0.788, -0.472, 0.873, -3.023, 1.198, 2.726, 2.212])
-    X_pre = cell.kinematics.tcp_pose("left", q_pre)
-    X_grasp = translated(X_pre, 0.1 * X_pre[:3, 2])
-    q_grasp = solve_ik_within_limits(cell, "left", X_grasp, q_pre)
-    assert off_line_m(cell, "left", q_pre, q_grasp) > 0.03
-    path = straight_waypoints(cell, "left", q_pre, q_grasp)
-    assert len(path) > 1 and path[-1] is q_grasp
-    assert max(_off_the_line_m(cell, "left", X_pre, X_grasp, q) for q in path) < 0.001
-    assert max(off_line_m(cell, "left", a, b) for a, b in zip([q_pre] + path[:-1], path)) <= STRAIGHT_TOL_M
-
-
-def test_a_move_already_on_its_line_is_one_goal(cell):
-    q0 = cell.state("left").q
-    X0 = cell.kinematics.tcp_pose("left", q0)
-    q_up = solve_ik_within_limits(cell, "left", translated(X0, np.array([0.0, 0.0, 0.05])), q0)
-    path = straight_waypoints(cell, "left", q0, q_up)
-    assert len(path) == 1 and path[0] is q_up
-
-
-def test_a_straight_move_passes_its_waypoints_without_stopping(monkeypatch):
-    robot = FakeController(ticks_to_goal=10)
-    waypoints = [np.full(7, 0.1), np.full(7, 0.2), GOAL]
-    monkeypatch.setattr(motion, "straight_waypoints", lambda ctx, arm, q_from, q_to: waypoints)
-    arrived, ticks = drive(move_straight_until_blocked(fake_context(robot), {"left": GOAL}, 0.5), robot)
-    assert arrived
-    assert [g[1].tolist() for g in robot.goals] == [q.tolist() for q in waypoints]
-    assert ticks < 3 * robot.ticks_to_goal  # the next waypoint is set before the arm stops at the last one
-    stuck = FakeController(blocked_at={"left": np.full(7, 0.08)})
-    arrived, _ = drive(move_straight_until_blocked(fake_context(stuck), {"left": GOAL}, 0.5), stuck)
-    assert not arrived and len(stuck.goals) == 2  # held back on the second leg
