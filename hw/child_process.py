@@ -1,5 +1,5 @@
 """Child processes the runtime starts and owns (the sim twin of the robot bridges, the perception and
-inference services): they die with their parent, and are stopped with a grace period."""
+inference services, a service's workers): they die with their parent, and are stopped with a grace period."""
 from __future__ import annotations
 
 import ctypes
@@ -12,14 +12,16 @@ from collections.abc import Callable
 STOP_GRACE_S = 5.0
 
 
-def _die_with_parent() -> None:
-    """In the child: get SIGTERM when the parent dies, even by SIGKILL (Linux prctl)."""
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+def die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """Called in the child: it gets `sig` when its parent dies, even by SIGKILL (Linux prctl; nothing
+    elsewhere)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, sig)  # PR_SET_PDEATHSIG
 
 
 def dies_with_parent() -> Callable[[], None] | None:
     """`subprocess.Popen`'s `preexec_fn` that ties the child's life to its parent's (None off Linux)."""
-    return _die_with_parent if sys.platform.startswith("linux") else None
+    return die_with_parent if sys.platform.startswith("linux") else None
 
 
 def stop_children(children: dict[str, subprocess.Popen], grace_s: float = STOP_GRACE_S) -> dict[str, int]:

@@ -9,7 +9,6 @@ for LOST_S cannot answer (stopped, or stuck in a call that holds its interpreter
 until it beats again; one silent for RESTART_S (by default) is replaced."""
 from __future__ import annotations
 
-import ctypes
 import multiprocessing
 import os
 import signal
@@ -23,6 +22,7 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any
 
+from hw.child_process import die_with_parent
 from transport.codec import RequestError
 from transport.rpc import Handler
 
@@ -38,11 +38,6 @@ class WorkerStartError(RuntimeError):
     """The first child could not make its work (a policy that does not load...): the message says why."""
 
 
-def _die_with_parent() -> None:
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-
-
 def _beat(beat: Any, parent: int) -> None:
     while os.getppid() == parent:
         beat.value = time.monotonic()
@@ -53,7 +48,7 @@ def _beat(beat: Any, parent: int) -> None:
 def _child_main(build: Callable[[], Handler], conn: Connection, beat: Any, parent: int) -> None:
     """The child: make the work, say ready (or why not), then answer each payload with
     ("ok", reply) | ("refused", field, problem) | ("crashed", message)."""
-    _die_with_parent()
+    die_with_parent(signal.SIGKILL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the service, and the service stops us
     try:
         work = build()
