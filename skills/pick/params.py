@@ -33,10 +33,12 @@ class PickParams(SkillParams):
     max_icp_rms_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.006
     # The grasps are chosen so that both arms reach an alignment pose `alignment_gap_m` apart (align's gap_m)
     # and assembled, clear of each other and of the other piece by `alignment_clearance_m` (align's
-    # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each).
+    # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each; the search
+    # stops at the first set that clears with room to spare). 24 rather than 6: the oracle then assembled
+    # 3 more of 56 novel-instance episodes (seeds 29, 61, 64; 2026-12-25), none fewer.
     alignment_gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
     alignment_clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005
-    alignment_checks: Annotated[int, Field(ge=0, le=200)] = 6
+    alignment_checks: Annotated[int, Field(ge=0, le=200)] = 24
     replan_moved_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.003  # a retry replans if a piece moved more
     # When no grasp set lets the hands meet (skills/pick/turn.py): a piece is turned seam-down and set down
     # again, at most `max_turns` times an episode, only if its seam faces more than `turn_min_deg` from down
