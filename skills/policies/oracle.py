@@ -40,9 +40,6 @@ DEPTHS_M = (0.008, 0.014, 0.02)  # how far past the contact point along the appr
 # TCP) of a grasp at any of DEPTHS_M lies within this of the TCP at MID_DEPTH_M.
 MID_DEPTH_M = (DEPTHS_M[0] + DEPTHS_M[-1]) / 2
 NEAR_PADS_M = float(np.linalg.norm([PAD_HALF_X, FINGER_OPEN_HALF, PAD_HALF_Z])) + (DEPTHS_M[-1] - MID_DEPTH_M) + 1e-6
-# Taken from the score of a relaxed grasp whose hand the other piece runs into once assembled: below any
-# score a grasp can have otherwise (its terms are each within a few units).
-IN_THE_WAY_PENALTY = 100.0
 
 
 class OracleParams(BaseModel):
@@ -159,8 +156,7 @@ class OraclePolicy(Policy):
         other piece's surface points (object frame). When nothing passes among `samples` contact points
         (default `params.samples`), `DENSER` times as many are tried, then `relaxed`: the hand may cross
         the plane between the pieces (a piece that offers few grasps, a rim or a flat shard, had none in
-        200 points on 3 of 6 tries in a row and ran out of pick's retries), come from any side, press
-        aslant, and even have the other piece run into the hand once assembled (those rank last)."""
+        200 points on 3 of 6 tries in a row and ran out of pick's retries)."""
         keep = keep or self.params.n_candidates
         samples = samples or self.params.samples
         piece = self.asset.piece(part)
@@ -328,12 +324,8 @@ class OraclePolicy(Policy):
             return None  # the palm would
         if seam is not None and float(np.max((HAND_CORNERS @ R.T + t) @ seam[1])) > seam[0] + self.params.seam_margin_m:
             return None  # at the alignment pose the hand would reach across to the other piece's side
-        # Assembled, the other piece would run into this hand: the pieces cannot meet with such a grasp (its hand
-        # stops the push, or IK finds no assembled pose: oracle seed 20's right arm). Relaxed (`seam` None), it
-        # is still scored, below every grasp that clears.
-        in_the_way = points_in_hand((other_w - X_WG[:3, 3]) @ X_WG[:3, :3], self.params.hand_clearance_m)
-        if in_the_way and seam is not None:
-            return None
+        if seam is not None and points_in_hand((other_w - X_WG[:3, 3]) @ X_WG[:3, :3], self.params.hand_clearance_m):
+            return None  # assembled, the other piece would run into this hand
         corners = np.array([[sx * PALM_HALF_X, sy * (FINGER_OPEN_HALF + FINGER_THICK), sz]
                             for sx in (-1, 1) for sy in (-1, 1) for sz in (PAD_HALF_Z, -FINGER_LEN)])
         if (corners @ R.T + t)[:, 2].min() < self.table_top_z + self.params.table_clearance_m:
@@ -348,7 +340,7 @@ class OraclePolicy(Policy):
             outward[2] = 0.0
             score += 0.5 * float(X_align[:3, 2] @ unit(outward))
         score -= 0.5 * max(0.0, float(X_align[2, 2]))  # approaching upwards there is awkward
-        return float(score) - (IN_THE_WAY_PENALTY if in_the_way else 0.0)
+        return float(score)
 
     @staticmethod
     def _squeeze(y: np.ndarray, normal_along_y: np.ndarray, lo: float, hi: float, band: float = 0.002) -> float:

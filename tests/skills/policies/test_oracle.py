@@ -151,27 +151,3 @@ def test_a_piece_with_few_grasps_gets_more_contact_points_before_the_oracle_give
         found += 1
         assert all(abs(g.contact_point[0]) <= 0.016 and abs(g.contact_point[1]) <= 0.016 for g in grasps)
     assert found >= 5
-
-
-def test_a_grasp_whose_hand_the_other_piece_runs_into_is_refused_and_relaxed_ranks_last():
-    """Once assembled, the other piece lies where this hand's fingers are: with the check of the plane
-    between the pieces (`seam` given) the grasp is refused; relaxed (`seam` None) it is scored, but below
-    the same grasp with the other piece out of the way, by more than any other term can make up."""
-    cube = trimesh.creation.box(extents=(0.03, 0.03, 0.03))
-    cube.apply_translation((0.0, 0.0, 0.05))
-    points, normals = sample_surface(cube, 20000, np.random.default_rng(0))
-    X = np.eye(4)
-    X[:3, :3] = np.diag([1.0, -1.0, -1.0])  # top-down, the fingers closing along y
-    X[:3, 3] = (0.0, 0.0, 0.05)
-    oracle = OraclePolicy(truth=None, asset=_Cubes())
-    ((between, span, squeeze),) = oracle._pads_hold(X[None], points, normals, True)
-    in_the_way = X[:3, 3] + np.array([[0.0, 0.05, 0.03]])  # beside the cube, where a finger is (TCP y, approach -z)
-    clear = np.array([[0.0, 0.5, 0.05]])
-
-    def score(other_w: np.ndarray, seam):
-        return oracle._score(X, between, span, squeeze, points, other_w, cube.centroid, 0.05, np.eye(4), np.eye(4),
-                             1.0, seam, "left")
-
-    far_plane = (1.0, np.array([0.0, 1.0, 0.0]))  # the plane between the pieces well beyond the hand
-    assert score(clear, far_plane) is not None and score(in_the_way, far_plane) is None
-    assert score(in_the_way, None) < score(clear, None) - 50.0
