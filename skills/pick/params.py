@@ -35,7 +35,8 @@ class PickParams(SkillParams):
     # and assembled, clear of each other and of the other piece by `alignment_clearance_m` (align's
     # clearance_m); each of the first `alignment_checks` grasp sets is checked (an IK search each; the search
     # stops at the first set that clears with room to spare). 24 rather than 6: the oracle then assembled
-    # 3 more of 56 novel-instance episodes (seeds 29, 61, 64; 2026-12-25), none fewer.
+    # 4 more of 100 novel-instance episodes (seeds 29, 61, 64, 73; 2026-12-25), none fewer; the heuristic 1
+    # more of 40.
     alignment_gap_m: Annotated[float, Field(ge=0.0, le=0.3)] = 0.05
     alignment_clearance_m: Annotated[float, Field(ge=0.0, le=0.05)] = 0.005
     alignment_checks: Annotated[int, Field(ge=0, le=200)] = 24
