@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+from runtime.eval_folder import EvalFolder, EvalMismatch, eval_identity
 from runtime.review.report import wilson, write_report
 
 SPLIT_CHOICES = ("novel_instances", "novel_categories", "train")
@@ -150,10 +151,11 @@ def format_table(summary: dict) -> str:
             lines.append(f"of the failures, assembled by {name} when the run ended: {len(seeds)} "
                          f"(seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}): counted in its rate, "
                          "not in 'succeeded'")
-    if "episodes_per_hour" in summary:
+    if summary.get("episodes_per_hour"):
         workers = summary["workers"] or "the Ray cluster's"
+        earlier = f"; {summary['resumed']} episodes from an earlier run" if summary.get("resumed") else ""
         lines.append(f"throughput: {summary['episodes_per_hour']:.0f} episodes/h with {workers} worker(s) "
-                     f"({summary['eval_wall_s']:.0f} s in all; episode wall time median "
+                     f"({summary['eval_wall_s']:.0f} s in all{earlier}; episode wall time median "
                      f"{summary['wall_time_median_s']:.1f} s)")
     return "\n".join(lines)
 
@@ -172,27 +174,43 @@ def write_results(out: Path, rows: list[dict], summary: dict) -> None:
 
 def evaluate(config: Path, overrides: list[str], split: str, episodes: int, out: Path,
              workers: int | None = None, ray_address: str | None = None) -> tuple[list[dict], dict]:
+    """The split's first `episodes` episodes into `out`, skipping those it holds already (runtime/eval_folder.py;
+    raises EvalMismatch for a folder of another evaluation)."""
     from tqdm import tqdm
 
     from runtime.config import load_config
     from runtime.episode_pool import default_workers, run_unordered
 
-    specs = episode_specs(split, episodes, variant=load_config(config, overrides).scene.object.variant)
-    jobs = [(str(config), list(overrides), s, str(Path(out).resolve() / "episodes")) for s in specs]
-    rows: list[dict] = []
-    t0 = time.perf_counter()
-    results = run_unordered(_run_one, jobs, workers, ray_address)
-    for row in tqdm(results, total=len(jobs), desc=f"eval {split}", unit="ep"):
-        rows.append(row)
-    wall_s = time.perf_counter() - t0
-    workers = workers or (min(default_workers(), len(jobs)) if ray_address is None else None)  # None: all on Ray
+    scene_object = load_config(config, overrides).scene.object  # a motion-only config has none: it gets one
+    specs = episode_specs(split, episodes, variant=scene_object.variant if scene_object else "fractured")
+    with EvalFolder(out) as folder:
+        held = folder.open(eval_identity(config, overrides, split))
+        rows = [_held_row(held[s.seed], s, out) for s in specs if s.seed in held]
+        todo = [s for s in specs if s.seed not in held]
+        if rows:
+            print(f"eval: {len(rows)} of the {len(specs)} episodes are in {out} already; running the other {len(todo)}")
+        jobs = [(str(config), list(overrides), s, str(Path(out).resolve() / "episodes")) for s in todo]
+        t0 = time.perf_counter()
+        results = run_unordered(_run_one, jobs, workers, ray_address)
+        for row in tqdm(results, total=len(specs), initial=len(rows), desc=f"eval {split}", unit="ep"):
+            folder.commit(row)
+            rows.append(row)
+        wall_s = time.perf_counter() - t0
+    workers = workers or (min(default_workers(), max(1, len(jobs))) if ray_address is None else None)  # None: Ray
     rows.sort(key=lambda r: r["seed"])
     summary = {"split": split, "config": str(config), "overrides": list(overrides), **summarise(rows),
-               "workers": workers, "ray": ray_address, "eval_wall_s": wall_s,
-               "episodes_per_hour": len(rows) / wall_s * 3600}
+               "workers": workers, "ray": ray_address, "resumed": len(specs) - len(todo), "eval_wall_s": wall_s,
+               "episodes_per_hour": len(todo) / wall_s * 3600 if todo else None}
     write_results(out, rows, summary)
     write_report(out, rows, summary)
     return rows, summary
+
+
+def _held_row(row: dict, spec: EpisodeSpec, out: Path) -> dict:
+    if (row["category"], row["instance"]) != (spec.category, spec.instance):
+        raise EvalMismatch(f"{out}: seed {spec.seed} there is {row['category']} {row['instance']}, here "
+                           f"{spec.category} {spec.instance}: evaluate into another --out")
+    return row
 
 
 def cmd_eval(args) -> int:
@@ -208,7 +226,11 @@ def cmd_eval(args) -> int:
         return 2
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     out = args.out or Path("runs") / f"eval-{stamp}"
-    _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers, args.ray)
+    try:
+        _, summary = evaluate(args.config, args.overrides, args.split, args.episodes, out, args.workers, args.ray)
+    except EvalMismatch as exc:
+        print(f"error: {exc}")
+        return 2
     print(format_table(summary))
     print(f"results: {out / 'results.json'}, {out / 'results.csv'}, {out / 'report.html'}")
     return 0

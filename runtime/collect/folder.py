@@ -12,14 +12,13 @@ kill between the two loses nothing and repeats nothing. Opening a folder undoes 
 (EpisodeStore.repair, a torn attempt line)."""
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
-import os
 from pathlib import Path
 
 from models.data.episodes import EpisodeRecord, EpisodeStore
 from runtime.collect.record import COLLECT_DP_FRACTION, COLLECT_DQ_DEG
+from runtime.journal import append_line, drop_torn_line, lock_folder, read_lines
 
 COLLECTION_FORMAT = "biassemble.collection"
 COLLECTION_VERSION = 1
@@ -42,21 +41,6 @@ def collection_identity(document: dict, overrides: list[str], config_path: str, 
             "config_path": config_path, **what}
 
 
-def _append_line(path: Path, entry: dict) -> None:
-    with open(path, "a") as f:
-        f.write(json.dumps(entry) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def _drop_torn_line(path: Path) -> bool:
-    raw = path.read_bytes() if path.exists() else b""
-    if raw and not raw.endswith(b"\n"):
-        path.write_bytes(raw[: raw.rfind(b"\n") + 1])
-        return True
-    return False
-
-
 class CollectionFolder:
     """Use as a context manager around `open()` and the commits: it holds the writer's lock."""
 
@@ -76,15 +60,10 @@ class CollectionFolder:
             self._lock = None
 
     def _take_lock(self) -> None:
-        if self._lock is not None:
-            return
-        lock = open(self.root / ".lock", "w")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock.close()
-            raise CollectionMismatch(f"{self.root}: another collector is writing to it") from None
-        self._lock = lock
+        if self._lock is None:
+            self._lock = lock_folder(self.root)
+            if self._lock is None:
+                raise CollectionMismatch(f"{self.root}: another collector is writing to it")
 
     def identity(self) -> dict | None:
         return json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
@@ -104,14 +83,12 @@ class CollectionFolder:
                 f"{self.root} holds collection {held['digest']} ({held['config_path']} {' '.join(held['overrides'])}),"
                 f" not {identity['digest']}: another config, instance pool or label; collect into another --out")
         removed = self.store.repair()
-        if _drop_torn_line(self.attempts_path):
+        if drop_torn_line(self.attempts_path):
             removed.append(f"{self.attempts_path.name}: torn last line")
         return removed
 
     def attempts(self) -> list[dict]:
-        if not self.attempts_path.exists():
-            return []
-        return [json.loads(line) for line in self.attempts_path.read_text().splitlines() if line.strip()]
+        return read_lines(self.attempts_path)
 
     def done_seeds(self) -> set[int]:
         return {a["seed"] for a in self.attempts()} | {e["meta"]["seed"] for e in self.store.entries()}
@@ -126,7 +103,7 @@ class CollectionFolder:
         entry = {**attempt, "recorded": record is not None}
         if record is not None:
             entry.update(id=self.store.append(record), success=record.success, failure_phase=record.failure_phase)
-        _append_line(self.attempts_path, entry)
+        append_line(self.attempts_path, entry)
 
 
 def merge(dest: Path, sources: list[Path]) -> dict:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
+
 from objects.categories import BOTTLE_CATEGORIES, NOVEL_CATEGORIES, TRAIN_CATEGORIES
 from objects.split import split_of
 from runtime.evaluate import episode_specs, format_table, summarise, write_results
@@ -86,3 +88,26 @@ def test_an_episode_assembled_when_it_ran_out_of_time_is_named_beside_the_rates(
     table = format_table(summary)
     assert "of the failures, assembled by the paper's metric when the run ended: 1 (seed 7)" in table
     assert "assembled by the strict metric when the run ended: 1 (seed 7)" in table
+
+
+def test_an_evaluation_stopped_and_run_again_runs_only_the_episodes_it_lacks(tmp_path):
+    """The same folder, one episode more: the first episode's row is taken as it was (its run folder, its
+    verdict), one episode runs; the same folder with other overrides is refused."""
+    from pathlib import Path
+
+    from runtime.eval_folder import EvalMismatch
+    from runtime.evaluate import evaluate
+
+    config = Path(__file__).resolve().parents[2] / "configs" / "move.yaml"
+    overrides = ["recording.enabled=false", "task.max_sim_time_s=0.5"]
+    out = tmp_path / "eval"
+    first, summary = evaluate(config, overrides, "novel_instances", 1, out, workers=1)
+    assert summary["resumed"] == 0 and summary["episodes_per_hour"] > 0
+    rows, summary = evaluate(config, overrides, "novel_instances", 2, out, workers=1)
+    assert [r["seed"] for r in rows] == [0, 1] and rows[0] == first[0]
+    assert summary["resumed"] == 1 and summary["overall"]["episodes"] == 2
+    assert len(list((out / "episodes").iterdir())) == 2 and rows[1]["status"] != "error", rows[1]["reason"]
+    assert json.loads((out / "results.json").read_text())["summary"]["overall"]["episodes"] == 2
+    assert "1 episodes from an earlier run" in format_table(summary)
+    with pytest.raises(EvalMismatch, match="overrides"):
+        evaluate(config, [*overrides, "controller.rate_hz=250"], "novel_instances", 2, out, workers=1)
