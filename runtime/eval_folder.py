@@ -8,11 +8,10 @@ run folder (verdict `running`) and no row: it runs again."""
 from __future__ import annotations
 
 import hashlib
-import json
 import subprocess
 from pathlib import Path
 
-from runtime.journal import append_line, drop_torn_line, lock_folder, read_lines
+from runtime.journal import JournalFolder, append_line, drop_torn_line, read_lines
 
 EVAL_FORMAT = "biassemble.eval"
 EVAL_VERSION = 1
@@ -45,35 +44,18 @@ def eval_identity(config: Path, overrides: list[str], split: str) -> dict:
             "split": split, "code": code_state()}
 
 
-class EvalFolder:
+class EvalFolder(JournalFolder):
     """Use as a context manager around `open()` and the commits: it holds the writer's lock."""
 
     def __init__(self, root: Path):
-        self.root = Path(root)
-        self.identity_path = self.root / "eval.json"
+        super().__init__(root, "eval.json")
         self.rows_path = self.root / "episodes.jsonl"
-        self._lock = None
-
-    def __enter__(self) -> "EvalFolder":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._lock is not None:
-            self._lock.close()
-            self._lock = None
 
     def open(self, identity: dict) -> dict[int, dict]:
         """Make the folder ready for `identity`'s episodes; returns the rows already there by seed. Raises
         EvalMismatch if it holds another evaluation or another process writes to it."""
-        self.root.mkdir(parents=True, exist_ok=True)
-        self._lock = self._lock or lock_folder(self.root)
-        if self._lock is None:
-            raise EvalMismatch(f"{self.root}: another evaluation is writing to it")
-        held = json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
+        held = self.claim(identity, EvalMismatch(f"{self.root}: another evaluation is writing to it"))
         if held is None:
-            tmp = self.identity_path.with_suffix(".json.tmp")
-            tmp.write_text(json.dumps(identity, indent=2))
-            tmp.replace(self.identity_path)
             return {}
         differ = [k for k in COMPARED if held.get(k) != identity[k]]
         if differ:

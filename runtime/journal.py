@@ -32,13 +32,42 @@ def read_lines(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def lock_folder(root: Path) -> IO | None:
-    """The folder's writer lock (`root/.lock`), or None if another process holds it. Close the returned file
-    to let go."""
-    lock = open(Path(root) / ".lock", "w")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        lock.close()
-        return None
-    return lock
+class JournalFolder:
+    """A folder that one process writes at a time, with a JSON document (`identity_name`) saying what it holds.
+    Use as a context manager around `claim()` and the writes: it holds the writer's lock (an flock on
+    `root/.lock`)."""
+
+    def __init__(self, root: Path, identity_name: str):
+        self.root = Path(root)
+        self.identity_path = self.root / identity_name
+        self._lock: IO | None = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def identity(self) -> dict | None:
+        return json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
+
+    def claim(self, identity: dict, busy: Exception) -> dict | None:
+        """Take the writer's lock (raise `busy` if another process holds it) and return the identity the folder
+        holds; None where it held none, and now holds `identity` (written whole or not at all)."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        if self._lock is None:
+            lock = open(self.root / ".lock", "w")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.close()
+                raise busy from None
+            self._lock = lock
+        held = self.identity()
+        if held is None:
+            tmp = self.identity_path.with_suffix(".json.tmp")
+            tmp.write_text(json.dumps(identity, indent=2))
+            tmp.replace(self.identity_path)
+        return held

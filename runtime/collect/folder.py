@@ -18,7 +18,7 @@ from pathlib import Path
 
 from models.data.episodes import EpisodeRecord, EpisodeStore
 from runtime.collect.record import COLLECT_DP_FRACTION, COLLECT_DQ_DEG
-from runtime.journal import append_line, drop_torn_line, lock_folder, read_lines
+from runtime.journal import JournalFolder, append_line, drop_torn_line, read_lines
 
 COLLECTION_FORMAT = "biassemble.collection"
 COLLECTION_VERSION = 1
@@ -41,44 +41,19 @@ def collection_identity(document: dict, overrides: list[str], config_path: str, 
             "config_path": config_path, **what}
 
 
-class CollectionFolder:
+class CollectionFolder(JournalFolder):
     """Use as a context manager around `open()` and the commits: it holds the writer's lock."""
 
     def __init__(self, root: Path):
-        self.root = Path(root)
+        super().__init__(root, "collection.json")
         self.store = EpisodeStore(self.root)
         self.attempts_path = self.root / "attempts.jsonl"
-        self.identity_path = self.root / "collection.json"
-        self._lock = None
-
-    def __enter__(self) -> "CollectionFolder":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._lock is not None:
-            self._lock.close()
-            self._lock = None
-
-    def _take_lock(self) -> None:
-        if self._lock is None:
-            self._lock = lock_folder(self.root)
-            if self._lock is None:
-                raise CollectionMismatch(f"{self.root}: another collector is writing to it")
-
-    def identity(self) -> dict | None:
-        return json.loads(self.identity_path.read_text()) if self.identity_path.exists() else None
 
     def open(self, identity: dict) -> list[str]:
         """Make the folder ready to append `identity`'s episodes; returns what a killed writer left and
         was removed. Raises CollectionMismatch if it holds another collection."""
-        self.root.mkdir(parents=True, exist_ok=True)
-        self._take_lock()
-        held = self.identity()
-        if held is None:
-            tmp = self.identity_path.with_suffix(".json.tmp")
-            tmp.write_text(json.dumps(identity, indent=2))
-            tmp.replace(self.identity_path)
-        elif held["digest"] != identity["digest"]:
+        held = self.claim(identity, CollectionMismatch(f"{self.root}: another collector is writing to it"))
+        if held is not None and held["digest"] != identity["digest"]:
             raise CollectionMismatch(
                 f"{self.root} holds collection {held['digest']} ({held['config_path']} {' '.join(held['overrides'])}),"
                 f" not {identity['digest']}: another config, instance pool or label; collect into another --out")
