@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from skills.align.carry import DIP_TOLERANCE_M, TABLE_CLEARANCE_M, lowest_at
 from skills.align.targets import gripper_targets, piece_targets
 from skills.arm_clearance import chain_segments, clash, lowest_link_z
 from skills.context import SkillContext
@@ -19,6 +20,9 @@ ROLLS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
 SHIFTS_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.08), (0.1, 0.0, 0.0), (0.1, 0.0, -0.08), (0.0, 0.0, 0.08),
             (-0.1, 0.0, 0.0), (0.1, 0.0, 0.08), (0.2, 0.0, 0.0))  # the pose moved, if unreachable
 PICK_SHIFTS = 2  # `pick` checks the first shifts only: an IK search over all 96 poses per grasp set is slow
+# With a piece resting on the table, how far into it the other's hand or piece may go at an alignment pose
+# (the pieces' registered shapes are a few millimetres off, and the table stops a hand that touches it).
+INTO_TABLE_M = 0.015
 
 
 def alignment_poses(planned: np.ndarray, direction: np.ndarray, shifts=SHIFTS_M, fixed: bool = False
@@ -57,6 +61,19 @@ def clash_at(ctx: SkillContext, M: np.ndarray, direction: np.ndarray, goals: dic
     segments = {arm: chain_segments(poses) for arm, poses in links.items()}
     tcps = {arm: ctx.kinematics.tcp_pose(arm, q) for arm, q in {**goals, **standing}.items()}
     return clash(segments, tcps, held, clearance, finger_halves)
+
+
+def clear_of_table(ctx: SkillContext, goals: dict[str, np.ndarray], in_hand: dict[str, np.ndarray],
+                   finger_halves: dict[str, float]) -> bool:
+    """Whether each arm at `goals`, its hand (fingers where they hold) and its piece (X_G_P in `in_hand`)
+    stay off the table: as far above it as `align`'s carry asks at a motion's end (skills/align/carry.py)
+    where both pieces are held; where one rests on the table, the other's assembled pose may reach down to
+    the table with it, so only a pose that goes `INTO_TABLE_M` into it is out (the oracle's seed 31: the one
+    pose above a piece on the table had the held piece 14 cm below the table top)."""
+    top = ctx.cfg.scene.table.top_z
+    floor = top - INTO_TABLE_M if ctx.task.resting else top + TABLE_CLEARANCE_M - DIP_TOLERANCE_M
+    return all(lowest_at(ctx, arm, q, piece_points(ctx, arm, in_hand[arm]), finger_halves[arm]) >= floor
+               for arm, q in goals.items())
 
 
 def piece_points(ctx: SkillContext, arm: str, X: np.ndarray) -> np.ndarray:
@@ -114,14 +131,15 @@ def alignment_fit(ctx: SkillContext, planned: np.ndarray, direction: np.ndarray,
                   finger_halves: dict[str, float] | None = None) -> int:
     """How well the pieces, held as `in_hand` says, can be aligned at some alignment pose (of the first
     `PICK_SHIFTS` shifts): the best `fit_at` over the poses where both arms reach the pieces' poses at
-    the gap and assembled, else UNREACHABLE."""
+    the gap and assembled with their hands and pieces off the table (`clear_of_table`), else UNREACHABLE."""
     fit = UNREACHABLE
+    halves = finger_halves or fingers_on_pieces(ctx, in_hand)
     for M, _ in alignment_poses(planned, direction, SHIFTS_M[:PICK_SHIFTS], fixed=bool(ctx.task.resting)):
         at_gap = goals_at(ctx, M, direction, gap, in_hand)
-        if at_gap is None:
+        if at_gap is None or not clear_of_table(ctx, at_gap, in_hand, halves):
             continue
         assembled = goals_at(ctx, M, direction, 0.0, in_hand, at_gap)
-        if assembled is None:
+        if assembled is None or not clear_of_table(ctx, assembled, in_hand, halves):
             continue
         fit = max(fit, fit_at(ctx, M, direction, gap, at_gap, assembled, clearance, finger_halves)[0])
         if fit == CLEAR_WIDE:

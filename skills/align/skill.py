@@ -15,7 +15,8 @@ each arm and the other piece clear of each other at both, and no arm's links dow
 (skills/arm_clearance.py). Failing that, the pose reached at both that fits best; else the first reached
 at the gap with nothing meeting there, else the first reached at the gap (`assemble` then goes along the
 line as far as the arms reach). A pose is left out where a motion on the way there would take an arm, its
-hand or its piece down to the table (skills/align/carry.py). The pieces are carried first to `standoff_m`
+hand or its piece down to the table (skills/align/carry.py); where that leaves no pose, the hands go up 5 or
+10 cm first, across above the standoff, and down to it. The pieces are carried first to `standoff_m`
 further apart, then together along the line, so the two arms' joint-space motions do not sweep a hand
 through the other piece.
 
@@ -47,6 +48,10 @@ from skills.base import Result, Run, Skill, SkillParams
 from skills.geometry import pose_error
 from skills.motion import goals_for, move_until_blocked
 from skills.task_state import Alignment
+
+
+# Where every way to every alignment pose dips to the table: the hands go up this much first (the lower first).
+RISES_M = (0.05, 0.1)
 
 
 class Found(NamedTuple):
@@ -118,7 +123,11 @@ class AlignSkill(Skill):
             planned, direction = self._planned(plan)
         except PlanningError as exc:
             return Result.fail(f"measuring the pieces: {exc}")
+        self._rises: tuple[float, ...] = ()
         found = self._alignment_with_room(planned, direction, in_hand)
+        if found is None and any(way is None for way in self._ways.values()):
+            self._rises = RISES_M  # the poses whose every way dipped, again with the hands going up first
+            found = self._alignment_with_room(planned, direction, in_hand)
         if found is None and (low := sum(way is None for way in self._ways.values())):
             return Result.fail(f"no way to an alignment pose keeps the arms, the hands and the pieces off the table "
                                f"(every way to the {low} pose{'s' * (low != 1)} both arms reach goes too low)")
@@ -178,14 +187,33 @@ class AlignSkill(Skill):
         # the standoff solved from the alignment pose, else from where the arms stand (another IK branch);
         # straight there where neither is reached
         seeds = (goals, start) if self.params.standoff_m > 0.0 else ()
-        reached = False
-        for via in (self._standoff(M, direction, gap, in_hand, q) for q in seeds):
-            reached = reached or via is not None
-            if via is not None and first_dip(ctx, [start, via, goals], carried, halves) is None:
+        vias = [via for via in (self._standoff(M, direction, gap, in_hand, q) for q in seeds) if via is not None]
+        for via in vias:
+            if first_dip(ctx, [start, via, goals], carried, halves) is None:
                 return Found(M, roll, targets, goals, [via, goals])
-        if not reached and first_dip(ctx, [start, goals], carried, halves) is None:
+        if not vias and first_dip(ctx, [start, goals], carried, halves) is None:
             return Found(M, roll, targets, goals, [goals])
+        # every way dips (a motion that changes IK branch folds the arm down on the way: oracle seed 24's
+        # left arm to 0.5 cm into the table from the lift to a pose above a low piece on the table): where
+        # no pose has a way otherwise (`run`), up from where the arms stand first, across above the standoff,
+        # then down to it (or, where no standoff is reached, from up there straight to the pose)
+        for rise in self._rises:
+            if (up := self._risen(start, rise)) is None:
+                continue
+            ways = [[up, over, via, goals] for via in vias if (over := self._risen(via, rise)) is not None]
+            for way in ways or ([[up, goals]] if not vias else []):
+                if first_dip(ctx, [start, *way], carried, halves) is None:
+                    return Found(M, roll, targets, goals, way)
         return None
+
+    def _risen(self, q: dict[str, np.ndarray], rise: float) -> dict[str, np.ndarray] | None:
+        """Joint goals (IK from `q`) with the hands `rise` above where they are at `q`, or None."""
+        raised = {}
+        for arm, qa in q.items():
+            X = self.ctx.kinematics.tcp_pose(arm, qa).copy()
+            X[2, 3] += rise
+            raised[arm] = X
+        return goals_for(self.ctx, raised, q)
 
     def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
                              ) -> Found | None:

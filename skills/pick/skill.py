@@ -32,7 +32,7 @@ from hw.panda import limits as panda
 from models.plan import AssemblyPlan
 from models.planner import PlanningError, Policy
 from perception.observation import Observation
-from skills.align.reach import MEETS, UNREACHABLE, goals_at
+from skills.align.reach import MEETS, UNREACHABLE, clear_of_table, fingers_on_pieces, goals_at
 from skills.align.targets import piece_targets
 from skills.base import Result, Run, Skill
 from skills.geometry import inverse, pose_error, translated, unit
@@ -254,7 +254,8 @@ class PickSkill(Skill):
             carried = ctx.tcp_pose(arm) @ inverse(ctx.task.tcp_at_grasp[arm]) @ seen[part]
             X_WP = self.held_pose(arm, part, carried)
             in_hand = {arm: inverse(ctx.tcp_pose(arm)) @ X_WP}
-            if goals_at(ctx, plan.alignment, direction, p.alignment_gap_m, in_hand) is None:
+            goals = goals_at(ctx, plan.alignment, direction, p.alignment_gap_m, in_hand)
+            if goals is None or not clear_of_table(ctx, goals, in_hand, fingers_on_pieces(ctx, in_hand)):
                 out[arm] = (f"{arm}: {part!r} hangs {pose_error(X_WP, carried)[1]:.0f} deg off the grasp, where the "
                             "arm cannot bring it onto the piece on the table; put back")
         return out
