@@ -1,10 +1,12 @@
-"""The carry's path check (skills/align/carry.py) on the default two-Panda cell's kinematics."""
+"""The carry's path check (skills/align/carry.py) and its way up first where every way dips (`AlignSkill._risen`),
+on the default two-Panda cell's kinematics."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from skills.align.carry import dips, first_dip, lowest_at
+from skills.align.skill import RISES_M, AlignParams, AlignSkill
 from skills.hand import FINGER_OPEN_HALF
 
 NOTHING = np.zeros((0, 3))
@@ -45,3 +47,17 @@ def test_first_dip_names_the_arm_and_how_low_on_any_leg_of_the_path(cell):
     assert first_dip(cell, [q0, up], nothing, halves) is None
     why = first_dip(cell, [q0, up, {**up, "left": UNFOLDED}], nothing, halves)
     assert why is not None and why.startswith("left down to -") and why.endswith("cm above the table"), why
+
+
+@pytest.mark.parametrize("rise", RISES_M)
+def test_a_way_up_first_holds_each_hand_as_it_is_that_much_higher(cell, rise):
+    """Where every way to every alignment pose dips, `align` has the hands go up first: the same hand pose,
+    `rise` higher, solved from where each arm stands."""
+    start = {arm.name: np.asarray(arm.q0, dtype=float) for arm in cell.cfg.arms}
+    up = AlignSkill(AlignParams(), cell)._risen(start, rise)
+    assert up is not None
+    for arm, q in up.items():
+        X0, X1 = cell.kinematics.tcp_pose(arm, start[arm]), cell.kinematics.tcp_pose(arm, q)
+        assert X1[:3, 3] - X0[:3, 3] == pytest.approx([0.0, 0.0, rise], abs=2e-3)
+        assert np.degrees(np.arccos(np.clip((np.trace(X0[:3, :3].T @ X1[:3, :3]) - 1) / 2, -1, 1))) < 1.0
+        assert np.abs(q - start[arm]).max() < 0.5  # the same IK branch
