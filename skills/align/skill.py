@@ -45,7 +45,7 @@ from skills.align.reach import (CLEAR, CLEAR_AT_GAP, CLEAR_WIDE, ROLLS_DEG, SHIF
                                 clash_at, fingers_on_pieces, fit_at, goals_at, piece_points)
 from skills.align.targets import direction_at, gripper_targets, piece_targets
 from skills.base import Result, Run, Skill, SkillParams
-from skills.geometry import pose_error
+from skills.geometry import pose_error, translated
 from skills.motion import goals_for, move_until_blocked
 from skills.task_state import Alignment
 
@@ -208,11 +208,8 @@ class AlignSkill(Skill):
 
     def _risen(self, q: dict[str, np.ndarray], rise: float) -> dict[str, np.ndarray] | None:
         """Joint goals (IK from `q`) with the hands `rise` above where they are at `q`, or None."""
-        raised = {}
-        for arm, qa in q.items():
-            X = self.ctx.kinematics.tcp_pose(arm, qa).copy()
-            X[2, 3] += rise
-            raised[arm] = X
+        up = np.array([0.0, 0.0, rise])
+        raised = {arm: translated(self.ctx.kinematics.tcp_pose(arm, qa), up) for arm, qa in q.items()}
         return goals_for(self.ctx, raised, q)
 
     def _alignment_with_room(self, planned: np.ndarray, direction: np.ndarray, in_hand: dict[str, np.ndarray],
